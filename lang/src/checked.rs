@@ -1,0 +1,233 @@
+//! The checked law: the only thing the compiler accepts.
+//!
+//! A [`CheckedLaw`] is produced by [`crate::check`] when a law has no errors. Every
+//! name is resolved, every expression has a concrete [`Ty`], sizes are bound, `param`
+//! and `state` initial values are evaluated to numbers, and every call of a `fn` points
+//! at an instance of that function checked for the argument types of that call (a
+//! function is checked once per distinct argument types, like a template). Lowering can
+//! therefore never meet a user error: it only expands what is here.
+
+use crate::ast::{BinOp, PortClass, SpaceSpec, UnOp};
+use crate::span::Span;
+use crate::types::Ty;
+use serde::Serialize;
+
+/// Index into [`CheckedLaw::ports`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct PortId(pub u32);
+
+/// Index of a `let` binding within one body (law body or one function instance).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct LocalId(pub u32);
+
+/// Index into [`CheckedLaw::functions`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct FnInstanceId(pub u32);
+
+/// Index of a `state` declared inside a function instance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct FnStateId(pub u32);
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CheckedLaw {
+    pub name: String,
+    pub doc: String,
+    pub space: SpaceSpec,
+    pub rate_hz: f64,
+    /// `1 / rate_hz`, the value of `dt`.
+    pub dt: f64,
+    pub budget: Option<Budget>,
+    /// Every size variable the law used, with its bound value, sorted by name.
+    pub sizes: Vec<(String, usize)>,
+    /// Ports in declaration order.
+    pub ports: Vec<Port>,
+    pub body: Vec<TStmt>,
+    /// Function instances, callee before caller (no recursion is allowed).
+    pub functions: Vec<FnInstance>,
+    pub span: Span,
+}
+
+/// A checked budget declaration.
+#[derive(Clone, Debug, Serialize)]
+pub struct Budget {
+    pub kind: BudgetLimit,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BudgetLimit {
+    /// Limits by unit: `flops`, `ops`, `mul`, `add`, `div`, `sqrt`, `transcendental`,
+    /// `cmp`, `select`, each with the span of its clause.
+    Ops(Vec<(String, u64, Span)>),
+    /// Seconds per cycle on a target profile (the name is not validated by lang).
+    Time {
+        seconds: f64,
+        target: String,
+        target_span: Span,
+    },
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Port {
+    pub name: String,
+    pub class: PortClass,
+    pub ty: Ty,
+    pub doc: String,
+    /// For `param`: its value; for `state`: its initial value. In buffer layout order
+    /// (see [`crate::types::Shape::words`]); a scalar initialiser is broadcast.
+    pub value: Option<Vec<f64>>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub enum TStmt {
+    Let {
+        local: LocalId,
+        name: String,
+        /// The `///` line above the `let`: the row label in op reports.
+        doc: String,
+        value: TExpr,
+        span: Span,
+    },
+    /// Assigns an `out` port (law bodies only).
+    AssignOut {
+        port: PortId,
+        value: TExpr,
+        span: Span,
+    },
+    /// Updates a `state` port of the law. Later reads in the same cycle see the new value.
+    AssignState {
+        port: PortId,
+        value: TExpr,
+        span: Span,
+    },
+    /// Updates a `state` of a function instance.
+    AssignFnState {
+        state: FnStateId,
+        value: TExpr,
+        span: Span,
+    },
+    /// The result of a function instance (last statement of its body).
+    Return { value: TExpr, span: Span },
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TExpr {
+    pub kind: TExprKind,
+    pub ty: Ty,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub enum TExprKind {
+    /// A real constant, broadcast to `ty`'s shape when that is not scalar.
+    Const(f64),
+    Bool(bool),
+    /// A literal vector or matrix with constant entries, in layout order.
+    ConstArray(Vec<f64>),
+    /// `dt`, the servo period.
+    Dt,
+    /// The current value of a port (a state port's newest value this cycle).
+    Port(PortId),
+    Local(LocalId),
+    /// A parameter of the enclosing function instance.
+    Param(u32),
+    /// The current value of a state of the enclosing function instance.
+    FnState(FnStateId),
+    Unary(UnOp, Box<TExpr>),
+    /// Operands have already been checked; `Mul` is scalar × any, matrix × vector or
+    /// matrix × matrix, `Div` divides by a scalar, comparisons are element-wise.
+    Binary(BinOp, Box<TExpr>, Box<TExpr>),
+    Transpose(Box<TExpr>),
+    /// A sub-block: rows `row_start..row_end`, columns `col_start..col_end` (for a
+    /// vector the columns are `0..1`). A single index gives a range of length one and the
+    /// result type says whether it is a scalar.
+    Slice {
+        base: Box<TExpr>,
+        rows: (usize, usize),
+        cols: (usize, usize),
+    },
+    /// `[a; b]` / `[a, b; c, d]`: blocks in rows of columns; every block is a scalar,
+    /// vector or dense matrix whose sizes already fit.
+    Stack(Vec<Vec<TExpr>>),
+    Builtin(Builtin, Vec<TExpr>),
+    /// The argument's value on the previous cycle; `init` on the first.
+    Prev { arg: Box<TExpr>, init: f64 },
+    /// True from the first cycle `set` is true until a cycle where `reset` is true.
+    Latch {
+        set: Box<TExpr>,
+        reset: Option<Box<TExpr>>,
+    },
+    /// A call of a function instance; each call site owns its own copy of the
+    /// function's state.
+    Call {
+        instance: FnInstanceId,
+        args: Vec<TExpr>,
+    },
+    /// `if c then a else b`; `c` is a bool scalar or a bool of the branches' shape
+    /// (element-wise). Both branches are evaluated every cycle.
+    If(Box<TExpr>, Box<TExpr>, Box<TExpr>),
+}
+
+/// Pure builtin functions (the stateful ones are `Prev` and `Latch`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Builtin {
+    /// Element-wise.
+    Abs,
+    Sqrt,
+    Sin,
+    Cos,
+    Tan,
+    Atan,
+    Exp,
+    Ln,
+    Tanh,
+    /// Element-wise, two arguments of one shape (or a scalar broadcast).
+    Min,
+    Max,
+    Atan2,
+    Pow,
+    /// `clamp(x, lo, hi)` = `min(max(x, lo), hi)`, element-wise.
+    Clamp,
+    /// Euclidean norm of a vector.
+    Norm,
+    Dot,
+    /// 3-vectors only.
+    Cross,
+    /// Reductions of a bool vector to a bool scalar.
+    Any,
+    All,
+    /// `diag(v)`: a `diag[k]` from a `vec[k]`.
+    Diag,
+    /// `eye(k)`: the identity, a structural `diag[k]` of ones.
+    Eye,
+    /// `zeros(k)` / `zeros(r, c)`: structural zeros.
+    Zeros,
+    /// Inverse of a square matrix up to 6×6, by unrolled Gauss–Jordan elimination
+    /// without pivoting (meant for well-conditioned, e.g. positive definite, matrices).
+    Inv,
+    /// `solve(A, b)` = `inv(A) * b` by unrolled elimination without pivoting.
+    Solve,
+}
+
+/// One function checked for one set of argument types.
+#[derive(Clone, Debug, Serialize)]
+pub struct FnInstance {
+    pub name: String,
+    pub params: Vec<(String, Ty)>,
+    pub ret: Ty,
+    /// The function's `state` declarations with their types and initial values.
+    pub states: Vec<FnState>,
+    pub body: Vec<TStmt>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct FnState {
+    pub name: String,
+    pub ty: Ty,
+    pub init: Vec<f64>,
+    pub span: Span,
+}

@@ -1,0 +1,1 @@
+//! execution (TN 1255 servo level).

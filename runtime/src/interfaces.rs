@@ -1,0 +1,1 @@
+//! interfaces (TN 1255 servo level).

@@ -1,0 +1,1 @@
+//! job_assignment (TN 1255 servo level).

@@ -1,0 +1,1 @@
+//! packet (TN 1255 servo level).

@@ -1,0 +1,1 @@
+//! planning (TN 1255 servo level).

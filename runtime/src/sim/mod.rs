@@ -1,0 +1,1 @@
+//! The simulated plant: forward dynamics by the articulated-body algorithm.

@@ -1,0 +1,1 @@
+//! status (TN 1255 servo level).

@@ -1,0 +1,1 @@
+//! World Modeling: robot models, kinematics and dynamics (TN 1255 §7.2).

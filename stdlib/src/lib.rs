@@ -1,0 +1,1 @@
+//! The standard library of servolaw, written in the law language (`stdlib/*.law`).
