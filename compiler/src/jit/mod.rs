@@ -1,0 +1,155 @@
+//! The Cranelift backend: IR → CLIF → native code in a [`JITModule`].
+//!
+//! [`compile`] builds one module holding one function with the kernel ABI
+//! `extern "C" fn(inputs: *const f64, state: *mut f64, outputs: *mut f64)`; the safe
+//! wrapper around it is [`crate::kernel::Kernel`]. [`clif`] and [`disasm`] show what is
+//! generated, for snapshots and for `servolaw compile --emit`.
+//!
+//! Transcendental operations call the `extern "C"` wrappers in [`crate::interp::math`],
+//! registered as JIT symbols, so both backends run the same libm code and agree bit for
+//! bit.
+
+pub mod translate;
+
+use crate::error::InternalError;
+use crate::interp::math;
+use crate::ir::{BinaryOp, Program, UnaryOp};
+use cranelift_codegen::ir::{AbiParam, UserFuncName};
+use cranelift_codegen::settings::{self, Configurable};
+use cranelift_codegen::Context;
+use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
+use cranelift_jit::{JITBuilder, JITModule};
+use cranelift_module::{default_libcall_names, FuncId, Linkage, Module};
+use translate::Translator;
+
+/// The native signature of a compiled kernel.
+pub type KernelFn = unsafe extern "C" fn(*const f64, *mut f64, *mut f64);
+
+fn internal(what: &str, e: impl std::fmt::Display) -> InternalError {
+    InternalError::new(format!("{what}: {e}"))
+}
+
+/// A module for the host with `opt_level=speed` and the math wrappers as symbols.
+fn new_module() -> Result<JITModule, InternalError> {
+    let mut flags = settings::builder();
+    // Speed: the load flags below only pay off with the optimising pipeline.
+    flags
+        .set("opt_level", "speed")
+        .map_err(|e| internal("opt_level", e))?;
+    // The JIT resolves symbols to absolute addresses, so no PIC and no colocated libcalls.
+    flags
+        .set("is_pic", "false")
+        .map_err(|e| internal("is_pic", e))?;
+    flags
+        .set("use_colocated_libcalls", "false")
+        .map_err(|e| internal("use_colocated_libcalls", e))?;
+    let isa = cranelift_native::builder()
+        .map_err(|e| internal("host ISA", e))?
+        .finish(settings::Flags::new(flags))
+        .map_err(|e| internal("building the ISA", e))?;
+    let mut builder = JITBuilder::with_isa(isa, default_libcall_names());
+    for op in [
+        UnaryOp::Sin,
+        UnaryOp::Cos,
+        UnaryOp::Tan,
+        UnaryOp::Atan,
+        UnaryOp::Exp,
+        UnaryOp::Ln,
+        UnaryOp::Tanh,
+    ] {
+        if let Some((name, f)) = math::unary_call(op) {
+            builder.symbol(name, f as *const u8);
+        }
+    }
+    for op in [BinaryOp::Atan2, BinaryOp::Pow] {
+        if let Some((name, f)) = math::binary_call(op) {
+            builder.symbol(name, f as *const u8);
+        }
+    }
+    Ok(JITModule::new(builder))
+}
+
+/// Declares the kernel function in `module` and translates `p` into `ctx.func`.
+fn build(module: &mut JITModule, ctx: &mut Context, p: &Program) -> Result<FuncId, InternalError> {
+    crate::verify::verify(p).map_err(|e| internal(&format!("compiling `{}`", p.name), e))?;
+    let mut sig = module.make_signature();
+    for _ in 0..3 {
+        sig.params
+            .push(AbiParam::new(module.target_config().pointer_type()));
+    }
+    let id = module
+        .declare_function("kernel", Linkage::Local, &sig)
+        .map_err(|e| internal("declaring the kernel", e))?;
+    ctx.func.signature = sig;
+    ctx.func.name = UserFuncName::user(0, id.as_u32());
+    let mut fctx = FunctionBuilderContext::new();
+    let builder = FunctionBuilder::new(&mut ctx.func, &mut fctx);
+    Translator::new(builder, module, p.insts.len()).translate_program(p)?;
+    Ok(id)
+}
+
+/// Frees a module whose code nobody can be running.
+fn discard(module: JITModule) {
+    // SAFETY: callers only discard modules whose function pointers were never handed
+    // out (clif/disasm) or whose kernel is being dropped, so no code from it can run.
+    unsafe { module.free_memory() };
+}
+
+/// Compiles `p` into a fresh module; returns the module and the kernel's entry point.
+pub(crate) fn compile(p: &Program) -> Result<(JITModule, KernelFn), InternalError> {
+    let mut module = new_module()?;
+    let mut ctx = module.make_context();
+    let result = build(&mut module, &mut ctx, p).and_then(|id| {
+        module.define_function(id, &mut ctx).map_err(|e| {
+            internal(
+                &format!("Cranelift rejected `{}`", p.name),
+                format!("{e:?}"),
+            )
+        })?;
+        module.clear_context(&mut ctx);
+        module
+            .finalize_definitions()
+            .map_err(|e| internal("finalizing", e))?;
+        Ok(module.get_finalized_function(id))
+    });
+    match result {
+        Ok(ptr) => {
+            // SAFETY: `ptr` is the finalized code of a function declared with exactly the
+            // KernelFn signature (three pointer parameters, no results, C calling
+            // convention of the host), and it lives as long as `module`, which is
+            // returned together with it.
+            let f = unsafe { std::mem::transmute::<*const u8, KernelFn>(ptr) };
+            Ok((module, f))
+        }
+        Err(e) => {
+            discard(module);
+            Err(e)
+        }
+    }
+}
+
+/// The CLIF of `p`'s kernel as translated, before Cranelift's optimiser rewrites it.
+pub fn clif(p: &Program) -> Result<String, InternalError> {
+    let mut module = new_module()?;
+    let mut ctx = module.make_context();
+    let result = build(&mut module, &mut ctx, p).map(|_| ctx.func.display().to_string());
+    discard(module);
+    result
+}
+
+/// The register-allocated machine code of `p`'s kernel, as Cranelift disassembles it.
+pub fn disasm(p: &Program) -> Result<String, InternalError> {
+    let mut module = new_module()?;
+    let mut ctx = module.make_context();
+    ctx.set_disasm(true);
+    let result = build(&mut module, &mut ctx, p).and_then(|id| {
+        module
+            .define_function(id, &mut ctx)
+            .map_err(|e| internal("defining", format!("{e:?}")))?;
+        ctx.compiled_code()
+            .and_then(|c| c.vcode.clone())
+            .ok_or_else(|| InternalError::new("Cranelift produced no disassembly"))
+    });
+    discard(module);
+    result
+}

@@ -1,0 +1,237 @@
+//! IR → CLIF, one instruction at a time, in the shape of cranelift-jit-demo: a
+//! translator context and one `translate_*` method per family of operations.
+//!
+//! The generated function has one block and no control flow: the kernel ABI is
+//! `extern "C" fn(inputs: *const f64, state: *mut f64, outputs: *mut f64)`. Values are
+//! emitted in IR order, so the operation order is the interpreter's.
+
+use crate::error::InternalError;
+use crate::interp::math;
+use crate::ir::{BinaryOp, Buffer, CmpOp, Inst, Program, UnaryOp, Value};
+use cranelift_codegen::ir::condcodes::FloatCC;
+use cranelift_codegen::ir::{types, AbiParam, FuncRef, InstBuilder, MemFlagsData};
+use cranelift_frontend::FunctionBuilder;
+use cranelift_jit::JITModule;
+use cranelift_module::{Linkage, Module};
+use std::collections::HashMap;
+
+type ClifValue = cranelift_codegen::ir::Value;
+
+/// Everything needed while translating one program into one function body.
+pub struct Translator<'a, 'b> {
+    pub builder: FunctionBuilder<'a>,
+    pub module: &'b mut JITModule,
+    /// The CLIF value of each IR value (`None` for stores).
+    values: Vec<Option<ClifValue>>,
+    inputs: ClifValue,
+    state: ClifValue,
+    outputs: ClifValue,
+    /// Imported library functions, by symbol name, declared once per function.
+    calls: HashMap<&'static str, FuncRef>,
+}
+
+impl<'a, 'b> Translator<'a, 'b> {
+    /// Starts the single block and binds the three buffer pointers.
+    pub fn new(mut builder: FunctionBuilder<'a>, module: &'b mut JITModule, n: usize) -> Self {
+        let block = builder.create_block();
+        // The entry block receives the function's parameters as block parameters.
+        builder.append_block_params_for_function_params(block);
+        builder.switch_to_block(block);
+        // Straight-line code has no predecessors to wait for, so seal at once.
+        builder.seal_block(block);
+        let params = builder.block_params(block).to_vec();
+        Translator {
+            builder,
+            module,
+            values: Vec::with_capacity(n),
+            inputs: params[0],
+            state: params[1],
+            outputs: params[2],
+            calls: HashMap::new(),
+        }
+    }
+
+    /// Translates every instruction, returns, and finalizes the function.
+    pub fn translate_program(mut self, p: &Program) -> Result<(), InternalError> {
+        for (i, inst) in p.insts.iter().enumerate() {
+            let v = self
+                .translate_inst(inst)
+                .map_err(|e| InternalError::new(format!("`{}` inst {i} {inst:?}: {e}", p.name)))?;
+            self.values.push(v);
+        }
+        self.builder.ins().return_(&[]);
+        let config = self.module.target_config();
+        self.builder.finalize(config);
+        Ok(())
+    }
+
+    fn arg(&self, v: Value) -> Result<ClifValue, String> {
+        self.values
+            .get(v.0 as usize)
+            .copied()
+            .flatten()
+            .ok_or_else(|| format!("operand {v:?} has no value"))
+    }
+
+    fn translate_inst(&mut self, inst: &Inst) -> Result<Option<ClifValue>, String> {
+        Ok(Some(match *inst {
+            Inst::Const(c) => self.builder.ins().f64const(c),
+            Inst::BoolConst(b) => self.builder.ins().iconst(types::I8, i64::from(b)),
+            Inst::Load { buf, offset } => self.translate_load(buf, offset)?,
+            Inst::Store { buf, offset, value } => {
+                self.translate_store(buf, offset, value)?;
+                return Ok(None);
+            }
+            Inst::Unary { op, arg } => match math::unary_call(op) {
+                Some((name, _)) => self.translate_call(name, &[arg])?,
+                None => self.translate_unary(op, arg)?,
+            },
+            Inst::Binary { op, lhs, rhs } => match math::binary_call(op) {
+                Some((name, _)) => self.translate_call(name, &[lhs, rhs])?,
+                None => self.translate_arith(op, lhs, rhs)?,
+            },
+            Inst::Cmp { op, lhs, rhs } => self.translate_compare(op, lhs, rhs)?,
+            Inst::Select {
+                cond,
+                then,
+                otherwise,
+            } => {
+                let (c, t, e) = (self.arg(cond)?, self.arg(then)?, self.arg(otherwise)?);
+                // `select` on an i8 condition: nonzero picks `t`, no branch is emitted.
+                self.builder.ins().select(c, t, e)
+            }
+        }))
+    }
+
+    /// Neg, Abs, Sqrt and boolean Not.
+    fn translate_unary(&mut self, op: UnaryOp, arg: Value) -> Result<ClifValue, String> {
+        let x = self.arg(arg)?;
+        let ins = self.builder.ins();
+        Ok(match op {
+            UnaryOp::Neg => ins.fneg(x),
+            UnaryOp::Abs => ins.fabs(x),
+            UnaryOp::Sqrt => ins.sqrt(x),
+            // Booleans are 0/1 in an i8, so flipping the low bit negates.
+            UnaryOp::Not => ins.bxor_imm_u(x, 1),
+            _ => return Err(format!("{op:?} is not an inline unary operation")),
+        })
+    }
+
+    /// The inline binary operations: arithmetic, IEEE minimum/maximum and and/or.
+    fn translate_arith(
+        &mut self,
+        op: BinaryOp,
+        lhs: Value,
+        rhs: Value,
+    ) -> Result<ClifValue, String> {
+        let (a, b) = (self.arg(lhs)?, self.arg(rhs)?);
+        let ins = self.builder.ins();
+        Ok(match op {
+            BinaryOp::Add => ins.fadd(a, b),
+            BinaryOp::Sub => ins.fsub(a, b),
+            BinaryOp::Mul => ins.fmul(a, b),
+            BinaryOp::Div => ins.fdiv(a, b),
+            // Cranelift's fmin/fmax are IEEE 754-2019 minimum/maximum, like math::minimum.
+            BinaryOp::Min => ins.fmin(a, b),
+            BinaryOp::Max => ins.fmax(a, b),
+            BinaryOp::And => ins.band(a, b),
+            BinaryOp::Or => ins.bor(a, b),
+            BinaryOp::Atan2 | BinaryOp::Pow => {
+                return Err(format!("{op:?} is a library call, not inline"))
+            }
+        })
+    }
+
+    /// An ordered float comparison giving an i8 boolean.
+    fn translate_compare(
+        &mut self,
+        op: CmpOp,
+        lhs: Value,
+        rhs: Value,
+    ) -> Result<ClifValue, String> {
+        let (a, b) = (self.arg(lhs)?, self.arg(rhs)?);
+        // Ordered condition codes are false on NaN; `Ne` must be true on NaN, which is
+        // Cranelift's `NotEqual` (unordered or not equal).
+        let cc = match op {
+            CmpOp::Lt => FloatCC::LessThan,
+            CmpOp::Le => FloatCC::LessThanOrEqual,
+            CmpOp::Gt => FloatCC::GreaterThan,
+            CmpOp::Ge => FloatCC::GreaterThanOrEqual,
+            CmpOp::Eq => FloatCC::Equal,
+            CmpOp::Ne => FloatCC::NotEqual,
+        };
+        Ok(self.builder.ins().fcmp(cc, a, b))
+    }
+
+    /// A call to one of the [`math`] wrappers, which the interpreter also uses.
+    fn translate_call(&mut self, name: &'static str, args: &[Value]) -> Result<ClifValue, String> {
+        let callee = match self.calls.get(name) {
+            Some(f) => *f,
+            None => {
+                let mut sig = self.module.make_signature();
+                for _ in args {
+                    sig.params.push(AbiParam::new(types::F64));
+                }
+                sig.returns.push(AbiParam::new(types::F64));
+                // Imported: the address comes from the symbol registered on the JITBuilder.
+                let id = self
+                    .module
+                    .declare_function(name, Linkage::Import, &sig)
+                    .map_err(|e| format!("declaring {name}: {e}"))?;
+                let f = self.module.declare_func_in_func(id, self.builder.func);
+                self.calls.insert(name, f);
+                f
+            }
+        };
+        let vals = args
+            .iter()
+            .map(|a| self.arg(*a))
+            .collect::<Result<Vec<_>, _>>()?;
+        let call = self.builder.ins().call(callee, &vals);
+        self.builder
+            .inst_results(call)
+            .first()
+            .copied()
+            .ok_or_else(|| format!("call to {name} has no result"))
+    }
+
+    /// Byte offset of word `offset`, as Cranelift's 32-bit immediate.
+    fn byte_offset(offset: u32) -> Result<i32, String> {
+        offset
+            .checked_mul(8)
+            .and_then(|o| i32::try_from(o).ok())
+            .ok_or_else(|| format!("word offset {offset} too large for a load immediate"))
+    }
+
+    fn translate_load(&mut self, buf: Buffer, offset: u32) -> Result<ClifValue, String> {
+        let off = Self::byte_offset(offset)?;
+        let (base, flags) = match buf {
+            // The input buffer is read-only for the whole call, so its loads may be
+            // hoisted or sunk freely: this lets Cranelift load each input next to its
+            // use instead of loading everything first and spilling (DESIGN §7).
+            Buffer::Input => (
+                self.inputs,
+                MemFlagsData::trusted().with_readonly().with_can_move(),
+            ),
+            // State is also written this cycle, so its loads stay ordered with stores.
+            Buffer::State => (self.state, MemFlagsData::trusted()),
+            Buffer::Output => return Err("load from the output buffer".into()),
+        };
+        Ok(self.builder.ins().load(types::F64, flags, base, off))
+    }
+
+    fn translate_store(&mut self, buf: Buffer, offset: u32, value: Value) -> Result<(), String> {
+        let off = Self::byte_offset(offset)?;
+        let v = self.arg(value)?;
+        let base = match buf {
+            Buffer::State => self.state,
+            Buffer::Output => self.outputs,
+            Buffer::Input => return Err("store to the input buffer".into()),
+        };
+        // Trusted: the wrapper checked the lengths, so the access is in bounds and aligned.
+        self.builder
+            .ins()
+            .store(MemFlagsData::trusted(), v, base, off);
+        Ok(())
+    }
+}

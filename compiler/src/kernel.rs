@@ -1,0 +1,138 @@
+//! Kernels: a compiled law behind a safe call, and the choice of backend.
+//!
+//! A [`Kernel`] owns the Cranelift module its code lives in (one module per kernel, so
+//! dropping the kernel frees exactly its code), the entry point and the
+//! [`Layout`]. [`Kernel::eval`] checks the buffer lengths against the layout and then
+//! calls the native code; the generated code touches only the words the layout
+//! assigns, so a length check is all the safety a call needs.
+
+use crate::error::{BufferError, InternalError};
+use crate::interp::Interpreter;
+use crate::ir::{Layout, Program};
+use crate::jit::{self, KernelFn};
+use cranelift_jit::JITModule;
+use std::sync::Mutex;
+
+/// A law compiled to native code.
+pub struct Kernel {
+    entry: KernelFn,
+    layout: Layout,
+    /// The code's owner. Only touched in `Drop`; the mutex makes the type honestly
+    /// `Sync` (a `JITModule` is `Send` but not `Sync`) without any `unsafe impl`, and
+    /// the box keeps `Kernel` small.
+    module: Mutex<Option<Box<JITModule>>>,
+}
+
+impl std::fmt::Debug for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Kernel")
+            .field("entry", &(self.entry as *const u8))
+            .field("layout", &self.layout)
+            .finish()
+    }
+}
+
+impl Kernel {
+    /// Compiles `p` with Cranelift. Fails only on a compiler bug (an unverifiable
+    /// program, or Cranelift rejecting a verified one).
+    pub fn compile(p: &Program) -> Result<Kernel, InternalError> {
+        let (module, entry) = jit::compile(p)?;
+        Ok(Kernel {
+            entry,
+            layout: p.layout.clone(),
+            module: Mutex::new(Some(Box::new(module))),
+        })
+    }
+
+    /// Where the ports and state live in the three buffers.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Runs one cycle: reads `inputs` and `state`, writes `state` and `outputs`.
+    pub fn eval(
+        &self,
+        inputs: &[f64],
+        state: &mut [f64],
+        outputs: &mut [f64],
+    ) -> Result<(), BufferError> {
+        BufferError::check(&self.layout, inputs.len(), state.len(), outputs.len())?;
+        // SAFETY: the code was generated from a verified program whose every load and
+        // store addresses a word below the layout's length of that buffer, and the
+        // lengths were just checked, so all accesses are in bounds. The slices are
+        // distinct (one shared, two exclusive borrows), matching the ABI's read-only
+        // inputs and written state/outputs. The module owning the code lives in `self`
+        // and is only freed in `Drop`, which cannot run while `&self` is borrowed.
+        unsafe { (self.entry)(inputs.as_ptr(), state.as_mut_ptr(), outputs.as_mut_ptr()) };
+        Ok(())
+    }
+}
+
+impl Drop for Kernel {
+    fn drop(&mut self) {
+        let module = match self.module.get_mut() {
+            Ok(m) => m.take(),
+            Err(poisoned) => poisoned.into_inner().take(),
+        };
+        if let Some(module) = module {
+            // SAFETY: `drop` has `&mut self`, so no `eval` is running and the entry
+            // point, which lives only inside `self`, can never be called again.
+            unsafe { (*module).free_memory() };
+        }
+    }
+}
+
+/// Which backend runs a law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum Backend {
+    /// The reference interpreter.
+    Interp,
+    /// Cranelift native code.
+    Jit,
+}
+
+/// A runnable law on either backend.
+#[derive(Debug)]
+pub enum Executable {
+    Jit(Kernel),
+    Interp(Interpreter),
+}
+
+impl Executable {
+    /// Prepares `p` to run on `backend`.
+    pub fn new(p: &Program, backend: Backend) -> Result<Executable, InternalError> {
+        Ok(match backend {
+            Backend::Jit => Executable::Jit(Kernel::compile(p)?),
+            Backend::Interp => Executable::Interp(Interpreter::new(p)?),
+        })
+    }
+
+    /// Which backend this is.
+    pub fn backend(&self) -> Backend {
+        match self {
+            Executable::Jit(_) => Backend::Jit,
+            Executable::Interp(_) => Backend::Interp,
+        }
+    }
+
+    /// Runs one cycle (see [`Kernel::eval`] and [`Interpreter::eval`]).
+    pub fn eval(
+        &mut self,
+        inputs: &[f64],
+        state: &mut [f64],
+        outputs: &mut [f64],
+    ) -> Result<(), BufferError> {
+        match self {
+            Executable::Jit(k) => k.eval(inputs, state, outputs),
+            Executable::Interp(i) => i.eval(inputs, state, outputs),
+        }
+    }
+
+    /// Where the ports and state live in the three buffers.
+    pub fn layout(&self) -> &Layout {
+        match self {
+            Executable::Jit(k) => k.layout(),
+            Executable::Interp(i) => i.layout(),
+        }
+    }
+}
