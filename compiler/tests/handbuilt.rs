@@ -151,7 +151,8 @@ fn boolean_logic_matches_truth_tables() {
 
 #[test]
 fn transcendentals_use_rust_f64_methods() {
-    let ops: [(UnaryOp, fn(f64) -> f64); 10] = [
+    type Reference = fn(f64) -> f64;
+    let ops: [(UnaryOp, Reference); 10] = [
         (UnaryOp::Sin, f64::sin),
         (UnaryOp::Cos, f64::cos),
         (UnaryOp::Tan, f64::tan),

@@ -4,7 +4,7 @@
 //! (any NaN standing for any NaN), are applied:
 //! `x*1`, `1*x`, `x/1`, `x-(+0)`, `x+(-0)`, `(-0)+x` and `--x` become `x`;
 //! `abs(-x)` becomes `abs(x)`; a select with a constant condition or equal arms becomes
-//! that arm; `not not b`, `b and true`, `b or false`, `b and b`, `b or b` become `b`, and
+//! that arm, and one on `not c` swaps its arms; `not not b`, `b and true`, `b or false`, `b and b`, `b or b` become `b`, and
 //! `b and false`/`b or true` become the constant.
 //!
 //! Deliberately *not* applied: `x+0` (−0 + 0 = +0), `x*0` (NaN·0 and ∞·0 are NaN),
@@ -25,6 +25,18 @@ pub fn simplify(inst: &Inst, b: &Builder) -> Option<Rewrite> {
         } => {
             if then == otherwise {
                 return Some(Rewrite::Reuse(then));
+            }
+            if let Some(Inst::Unary {
+                op: UnaryOp::Not,
+                arg,
+            }) = b.def(cond)
+            {
+                // `if not c then a else b` is `if c then b else a`, one op cheaper.
+                return Some(Rewrite::Emit(Inst::Select {
+                    cond: *arg,
+                    then: otherwise,
+                    otherwise: then,
+                }));
             }
             match b.known(cond)? {
                 Known::Bool(true) => Some(Rewrite::Reuse(then)),
