@@ -11,6 +11,7 @@ pub mod interfaces;
 pub mod job_assignment;
 pub mod packet;
 pub mod planning;
+pub mod recorder;
 pub mod sim;
 pub mod status;
 pub mod world_model;
