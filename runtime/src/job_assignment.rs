@@ -22,7 +22,7 @@ use crate::interfaces::{
     Cz, Field, LawName, OpAlgorithm, OperatorCommand, OperatorData, PrimitiveCommand, Setpoint,
     Source, TimeStamp,
 };
-use crate::status::CmdErrorReason;
+use crate::status::{CmdErrorReason, Status};
 
 /// The Job Assignment module for a manipulator of fixed size.
 #[derive(Debug)]
@@ -42,6 +42,8 @@ pub struct JobAssignment {
     int_o: Box<[f64]>,
     int_s: Box<[f64]>,
     out: Setpoint,
+    /// The last refusal, reported as `CmdError` until a command is accepted.
+    last_error: Option<CmdErrorReason>,
 }
 
 impl JobAssignment {
@@ -61,6 +63,7 @@ impl JobAssignment {
             int_o: vec![0.0; dim].into_boxed_slice(),
             int_s: vec![0.0; dim].into_boxed_slice(),
             out: Setpoint::new(dim, initial),
+            last_error: None,
         }
     }
 
@@ -69,9 +72,29 @@ impl JobAssignment {
         self.mode
     }
 
+    /// The status for Primitive (and the operator): a servo error from Planning
+    /// first, then this module's last refusal, then Planning's own status.
+    pub fn status(&self, planning: Status) -> Status {
+        match (planning, self.last_error) {
+            (Status::ServoError(_), _) | (_, None) => planning,
+            (_, Some(r)) => Status::CmdError(r),
+        }
+    }
+
+    /// Records the outcome of a command for [`JobAssignment::status`].
+    fn note<T>(&mut self, r: Result<T, CmdErrorReason>) -> Result<T, CmdErrorReason> {
+        self.last_error = r.as_ref().err().copied();
+        r
+    }
+
     /// Takes a new operator command (mode, gains, law). A bad one is refused
     /// and the previous settings stay. Entering a shared mode restarts its integrals.
     pub fn set_operator(&mut self, cmd: &OperatorCommand) -> Result<(), CmdErrorReason> {
+        let r = self.apply_operator(cmd);
+        self.note(r)
+    }
+
+    fn apply_operator(&mut self, cmd: &OperatorCommand) -> Result<(), CmdErrorReason> {
         cmd.validate(self.n_joints, self.task_dim)?;
         let dim = cmd.c_o.dim(self.n_joints, self.task_dim);
         if dim != self.out.frame.dim() {
@@ -94,7 +117,8 @@ impl JobAssignment {
     /// Validates a Primitive command and keeps it as the newest Primitive
     /// point. A bad command is refused; the previous one continues.
     pub fn submit(&mut self, cmd: &PrimitiveCommand) -> Result<(), CmdErrorReason> {
-        cmd.load_into(self.n_joints, self.task_dim, &mut self.primitive)?;
+        let r = cmd.load_into(self.n_joints, self.task_dim, &mut self.primitive);
+        self.note(r)?;
         self.has_primitive = true;
         self.fresh_primitive = true;
         Ok(())
@@ -102,7 +126,8 @@ impl JobAssignment {
 
     /// Keeps an already validated Primitive point (e.g. read from a packet).
     pub fn submit_setpoint(&mut self, point: &Setpoint) -> Result<(), CmdErrorReason> {
-        self.primitive.copy_from(point)?;
+        let r = self.primitive.copy_from(point);
+        self.note(r)?;
         self.has_primitive = true;
         self.fresh_primitive = true;
         Ok(())
@@ -111,18 +136,39 @@ impl JobAssignment {
     /// One cycle at servo time `t` with period `dt`: the point for Planning, if
     /// there is a new one. `operator` is this cycle's device data (required in
     /// the teleoperated and shared modes). On error nothing is emitted and
-    /// Planning continues with what it has. Never allocates.
+    /// Planning continues with what it has (and the error shows in
+    /// [`JobAssignment::status`] until a command is accepted). Never allocates.
     pub fn step(
         &mut self,
         t: f64,
         dt: f64,
         operator: Option<&OperatorData>,
     ) -> Result<Option<&Setpoint>, CmdErrorReason> {
+        match self.combine(t, dt, operator) {
+            Ok(true) => {
+                self.last_error = None;
+                Ok(Some(&self.out))
+            }
+            Ok(false) => Ok(None),
+            Err(e) => {
+                self.last_error = Some(e);
+                Err(e)
+            }
+        }
+    }
+
+    /// Builds this cycle's output; false when there is nothing new.
+    fn combine(
+        &mut self,
+        t: f64,
+        dt: f64,
+        operator: Option<&OperatorData>,
+    ) -> Result<bool, CmdErrorReason> {
         let fresh = std::mem::replace(&mut self.fresh_primitive, false);
         match self.mode {
             OpAlgorithm::Autonomous => {
                 if !fresh {
-                    return Ok(None);
+                    return Ok(false);
                 }
                 self.out.copy_from(&self.primitive)?;
             }
@@ -136,7 +182,7 @@ impl JobAssignment {
                 self.share_subspace(t, op, gains_from)?;
             }
         }
-        Ok(Some(&self.out))
+        Ok(true)
     }
 
     /// Checks the operator data against the frame dimension.
