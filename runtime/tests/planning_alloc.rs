@@ -136,11 +136,11 @@ fn cycle_path_does_not_alloc_after_start_up() {
     let n = allocations(|| {
         for k in 0..4000u64 {
             let t = k as f64 * DT;
-            if k % 1000 == 0 {
+            if k.is_multiple_of(1000) {
                 ja.set_operator(&op_cmds[(k / 1000) as usize]).unwrap();
             }
             // Primitive: a new point every 10 ms, computed for 10 ms ahead.
-            if k % 10 == 0 {
+            if k.is_multiple_of(10) {
                 cmd.time_stamp = TimeStamp {
                     synch_flag: k == 0,
                     t_p: t + 0.010,
