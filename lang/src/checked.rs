@@ -153,7 +153,10 @@ pub enum TExprKind {
     Stack(Vec<Vec<TExpr>>),
     Builtin(Builtin, Vec<TExpr>),
     /// The argument's value on the previous cycle; `init` on the first.
-    Prev { arg: Box<TExpr>, init: f64 },
+    Prev {
+        arg: Box<TExpr>,
+        init: f64,
+    },
     /// True from the first cycle `set` is true until a cycle where `reset` is true.
     Latch {
         set: Box<TExpr>,

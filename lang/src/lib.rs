@@ -5,7 +5,56 @@
 //! and never panic on any input. lang knows nothing of the IR or of Cranelift.
 
 pub mod ast;
+mod check;
 pub mod checked;
+pub mod codes;
 pub mod diagnostic;
+pub mod parser;
+pub mod render;
 pub mod span;
 pub mod types;
+pub mod vocab;
+
+/// How sizes are bound when a law is checked.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// Size variables by name; `n` (the number of joints) defaults to 6 when absent.
+    pub sizes: std::collections::BTreeMap<String, usize>,
+}
+
+/// The result of [`check`]: the checked law when there were no errors, and every
+/// diagnostic (errors and warnings) sorted by position.
+#[derive(Clone, Debug)]
+pub struct Checked {
+    pub law: Option<checked::CheckedLaw>,
+    pub diagnostics: Vec<diagnostic::Diagnostic>,
+}
+
+impl Checked {
+    /// Whether any diagnostic is an error.
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics
+            .iter()
+            .any(diagnostic::Diagnostic::is_error)
+    }
+}
+
+/// Parses and checks file `law` of `map`, with the `fn`s of the `library` files in scope.
+/// `law` is None when there are errors, or when the file holds only functions (a library file:
+/// then its functions are checked by instantiating them with every unbound size variable = 3).
+pub fn check(
+    map: &span::SourceMap,
+    law: span::FileId,
+    library: &[span::FileId],
+    options: &Options,
+) -> Checked {
+    check::run(map, law, library, options)
+}
+
+/// Parses one file into its syntax tree, with the syntax errors found.
+pub fn parse(
+    map: &span::SourceMap,
+    file: span::FileId,
+) -> (ast::File, Vec<diagnostic::Diagnostic>) {
+    parser::parse_file(map, file)
+}

@@ -8,13 +8,22 @@ use serde::Serialize;
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Shape {
     Scalar,
-    Vec { len: usize },
+    Vec {
+        len: usize,
+    },
     /// A dense `rows × cols` matrix, stored row-major.
-    Mat { rows: usize, cols: usize },
+    Mat {
+        rows: usize,
+        cols: usize,
+    },
     /// A diagonal matrix, stored as its diagonal.
-    Diag { len: usize },
+    Diag {
+        len: usize,
+    },
     /// Square blocks along the diagonal, stored block after block, each row-major.
-    BlockDiag { blocks: Vec<usize> },
+    BlockDiag {
+        blocks: Vec<usize>,
+    },
 }
 
 impl Shape {

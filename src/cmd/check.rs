@@ -1,14 +1,122 @@
 //! `servolaw check FILE... [--dof N] [--size NAME=VALUE]... [--format human|json]`
+//!
+//! Checks each file with the standard library in scope. Exit code 0 when every file is
+//! free of errors (warnings allowed), 1 when any has an error, 2 when a file cannot be
+//! read or is not UTF-8 text (usage errors are 2 through clap).
 
+use servolaw_lang::span::SourceMap;
+use servolaw_lang::{check, render, Options};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
 pub struct Args {
     /// Law files to check.
     #[arg(required = true)]
-    pub files: Vec<std::path::PathBuf>,
+    pub files: Vec<PathBuf>,
+    /// Number of joints: binds the size variable `n` (default 6).
+    #[arg(long, value_name = "N")]
+    pub dof: Option<usize>,
+    /// Binds another size variable, e.g. `--size m=3`.
+    #[arg(long = "size", value_name = "NAME=VALUE", value_parser = parse_size)]
+    pub sizes: Vec<(String, usize)>,
+    /// Output format of the diagnostics.
+    #[arg(long, value_enum, default_value_t = Format::Human)]
+    pub format: Format,
 }
 
-pub fn run(_args: Args) -> ExitCode {
-    ExitCode::from(2)
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Human,
+    Json,
+}
+
+/// Parses `NAME=VALUE` with a positive whole VALUE.
+fn parse_size(s: &str) -> Result<(String, usize), String> {
+    let (name, value) = s.split_once('=').ok_or("expected NAME=VALUE")?;
+    let ok_name = name
+        .chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !ok_name {
+        return Err(format!("`{name}` is not a valid size name"));
+    }
+    let v: usize = value
+        .parse()
+        .map_err(|_| format!("`{value}` is not a whole number"))?;
+    if v == 0 || v > 10_000 {
+        return Err("a size must be between 1 and 10000".into());
+    }
+    Ok((name.to_string(), v))
+}
+
+/// Reads a file as UTF-8 text, or gives a message naming it.
+fn read(path: &Path) -> Result<String, String> {
+    let bytes =
+        std::fs::read(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    String::from_utf8(bytes).map_err(|_| format!("`{}` is not UTF-8 text", path.display()))
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let mut options = Options::default();
+    if let Some(n) = args.dof {
+        if n == 0 {
+            eprintln!("servolaw check: --dof must be at least 1");
+            return ExitCode::from(2);
+        }
+        options.sizes.insert("n".into(), n);
+    }
+    options.sizes.extend(args.sizes.iter().cloned());
+    let mut any_error = false;
+    let mut json = Vec::new();
+    let color = std::io::stderr().is_terminal();
+    for path in &args.files {
+        let text = match read(path) {
+            Ok(t) => t,
+            Err(msg) => {
+                eprintln!("servolaw check: {msg}");
+                return ExitCode::from(2);
+            }
+        };
+        let mut map = SourceMap::new();
+        let law = map.add(path.display().to_string(), text.as_str());
+        let library: Vec<_> = servolaw_stdlib::SOURCES
+            .iter()
+            .filter(|(_, src)| *src != text)
+            .map(|(name, src)| map.add(*name, *src))
+            .collect();
+        let checked = check(&map, law, &library, &options);
+        any_error |= checked.has_errors();
+        match args.format {
+            Format::Human => {
+                eprint!("{}", render::human(&map, &checked.diagnostics, color));
+                let errors = checked.diagnostics.iter().filter(|d| d.is_error()).count();
+                let warnings = checked.diagnostics.len() - errors;
+                println!("{}: {}", path.display(), summary(errors, warnings));
+            }
+            Format::Json => {
+                if let serde_json::Value::Array(items) = render::json(&map, &checked.diagnostics) {
+                    json.extend(items);
+                }
+            }
+        }
+    }
+    if args.format == Format::Json {
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "{}", serde_json::Value::Array(json));
+    }
+    ExitCode::from(if any_error { 1 } else { 0 })
+}
+
+/// "ok", "ok (1 warning)", "2 errors, 1 warning".
+fn summary(errors: usize, warnings: usize) -> String {
+    let plural = |n: usize, w: &str| format!("{n} {w}{}", if n == 1 { "" } else { "s" });
+    match (errors, warnings) {
+        (0, 0) => "ok".into(),
+        (0, w) => format!("ok ({})", plural(w, "warning")),
+        (e, 0) => plural(e, "error"),
+        (e, w) => format!("{}, {}", plural(e, "error"), plural(w, "warning")),
+    }
 }

@@ -1,0 +1,202 @@
+//! The port vocabulary (docs/language.md, "Port vocabulary"): names the runtime binds
+//! by meaning, each with the class it must be declared with, the kind of shape it must
+//! have and the space it lives in.
+
+use crate::ast::PortClass;
+use crate::types::{Shape, Space};
+
+/// Which shapes a vocabulary port may be declared with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// `vec[…]`.
+    Vector,
+    /// `vec[…]` or `scalar`.
+    VectorOrScalar,
+    /// `mat[…]`.
+    Matrix,
+    /// `diag[…]` or `blockdiag[…]` (the selection matrices).
+    Selection,
+    /// `diag[…]` or `scalar` (gains).
+    Gain,
+}
+
+impl Kind {
+    /// Whether `shape` is of this kind.
+    pub fn admits(self, shape: &Shape) -> bool {
+        match self {
+            Kind::Vector => matches!(shape, Shape::Vec { .. }),
+            Kind::VectorOrScalar => matches!(shape, Shape::Vec { .. } | Shape::Scalar),
+            Kind::Matrix => matches!(shape, Shape::Mat { .. }),
+            Kind::Selection => matches!(shape, Shape::Diag { .. } | Shape::BlockDiag { .. }),
+            Kind::Gain => matches!(shape, Shape::Diag { .. } | Shape::Scalar),
+        }
+    }
+
+    /// The kind in words, for diagnostics.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Kind::Vector => "a vector (`vec[…]`)",
+            Kind::VectorOrScalar => "a vector or a scalar",
+            Kind::Matrix => "a matrix (`mat[…]`)",
+            Kind::Selection => "a `blockdiag[…]` or `diag[…]`",
+            Kind::Gain => "a `diag[…]` or a scalar",
+        }
+    }
+}
+
+/// Where a vocabulary port's space comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VSpace {
+    /// The space the law's `space` item names (for matrices: law space → law space).
+    Law,
+    /// A fixed space (for matrices: that space → that space).
+    Fixed(Space),
+    /// A matrix mapping `from` to `to`.
+    Map { from: Space, to: Space },
+    /// Takes the space of what it scales.
+    Any,
+}
+
+/// One row of the vocabulary table.
+#[derive(Clone, Copy, Debug)]
+pub struct Entry {
+    pub names: &'static [&'static str],
+    pub class: PortClass,
+    pub kind: Kind,
+    pub space: VSpace,
+}
+
+use PortClass as C;
+use Space as S;
+
+/// The vocabulary, in the order of docs/language.md.
+pub const VOCABULARY: &[Entry] = &[
+    entry(
+        &["zd", "zd_dot", "zd_ddot", "zd_dddot", "fd", "fd_dot"],
+        C::In,
+        Kind::Vector,
+        VSpace::Law,
+    ),
+    entry(&["S", "Sp"], C::In, Kind::Selection, VSpace::Law),
+    entry(
+        &["Kp", "Kv", "Ki", "Kpf", "Kvf", "Kif", "Ktau", "Kvq"],
+        C::Gain,
+        Kind::Gain,
+        VSpace::Any,
+    ),
+    entry(
+        &["z", "z_dot", "f_z"],
+        C::Feedback,
+        Kind::Vector,
+        VSpace::Law,
+    ),
+    entry(&["f_x"], C::Feedback, Kind::Vector, VSpace::Fixed(S::Task)),
+    entry(
+        &["theta", "theta_dot", "tau_theta"],
+        C::Feedback,
+        Kind::Vector,
+        VSpace::Fixed(S::Joint),
+    ),
+    entry(
+        &["J", "J_r"],
+        C::Model,
+        Kind::Matrix,
+        VSpace::Map {
+            from: S::Joint,
+            to: S::Task,
+        },
+    ),
+    entry(
+        &["Jinv"],
+        C::Model,
+        Kind::Matrix,
+        VSpace::Map {
+            from: S::Task,
+            to: S::Joint,
+        },
+    ),
+    entry(
+        &["Jdot_theta_dot"],
+        C::Model,
+        Kind::Vector,
+        VSpace::Fixed(S::Task),
+    ),
+    entry(
+        &["M", "A_r"],
+        C::Model,
+        Kind::Matrix,
+        VSpace::Fixed(S::Joint),
+    ),
+    entry(
+        &["Lambda", "Lambda_r", "Mx"],
+        C::Model,
+        Kind::Matrix,
+        VSpace::Fixed(S::Task),
+    ),
+    entry(&["mu", "p"], C::Model, Kind::Vector, VSpace::Fixed(S::Task)),
+    entry(
+        &[
+            "b",
+            "g",
+            "tau_cent",
+            "tau_cent_x",
+            "tau_gravity",
+            "tau_friction",
+            "tau_model",
+            "tau_avd",
+        ],
+        C::Model,
+        Kind::Vector,
+        VSpace::Fixed(S::Joint),
+    ),
+    entry(&["v"], C::Model, Kind::Vector, VSpace::Fixed(S::Motor)),
+    entry(
+        &["L"],
+        C::Param,
+        Kind::VectorOrScalar,
+        VSpace::Fixed(S::Joint),
+    ),
+    entry(&["tau_act"], C::Out, Kind::Vector, VSpace::Fixed(S::Joint)),
+    entry(&["u"], C::Out, Kind::Vector, VSpace::Fixed(S::Motor)),
+];
+
+const fn entry(
+    names: &'static [&'static str],
+    class: PortClass,
+    kind: Kind,
+    space: VSpace,
+) -> Entry {
+    Entry {
+        names,
+        class,
+        kind,
+        space,
+    }
+}
+
+/// The vocabulary entry of `name`, if it has one.
+pub fn lookup(name: &str) -> Option<&'static Entry> {
+    VOCABULARY.iter().find(|e| e.names.contains(&name))
+}
+
+/// Every vocabulary name (for "did you mean" suggestions).
+pub fn all_names() -> impl Iterator<Item = &'static str> {
+    VOCABULARY.iter().flat_map(|e| e.names.iter().copied())
+}
+
+/// The (rows, cols) spaces of a vocabulary port of shape `shape` in a law servoing in
+/// `law` space. Vectors and scalars live in `rows`; `cols` is then `Any`.
+pub fn spaces(entry: &Entry, shape: &Shape, law: Space) -> (Space, Space) {
+    let vectorish = matches!(shape, Shape::Vec { .. } | Shape::Scalar);
+    let (rows, cols) = match entry.space {
+        VSpace::Law => (law, law),
+        VSpace::Fixed(s) => (s, s),
+        VSpace::Map { from, to } => (to, from),
+        VSpace::Any => (S::Any, S::Any),
+    };
+    if vectorish {
+        (rows, S::Any)
+    } else {
+        (rows, cols)
+    }
+}
