@@ -183,6 +183,13 @@ pub fn run(map: &SourceMap, law: FileId, library: &[FileId], options: &Options) 
         }
     }
     cx.instances.truncate(kept);
+    if diags.iter().any(Diagnostic::is_error) {
+        // A statement lost to a syntax error would make these follow-on noise.
+        cx.diags
+            .retain(|d| !matches!(d.code, "E0042" | "W0001" | "W0002"));
+    }
+    cx.diags
+        .retain(|d| d.is_error() || d.primary.span.file == law);
     diags.append(&mut cx.diags);
     dedup(&mut diags);
     let has_errors = diags.iter().any(Diagnostic::is_error);
