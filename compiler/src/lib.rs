@@ -16,6 +16,7 @@ pub mod passes;
 pub mod pipeline;
 pub mod report;
 pub mod target;
+pub mod values;
 pub mod verify;
 
 pub use error::{BufferError, InternalError};
@@ -23,4 +24,3 @@ pub use interp::Interpreter;
 pub use kernel::{Backend, Executable, Kernel};
 pub use passes::optimize;
 pub use verify::verify;
-pub mod values;

@@ -1,0 +1,419 @@
+//! Lowering: a [`CheckedLaw`] becomes a scalar [`Program`].
+//!
+//! The lowering walks the checked statements in order and expands every matrix
+//! operation into scalar instructions, using the structure the types guarantee (see
+//! [`arr`]): a `diag` gain times a vector is k multiplies, a block-diagonal selection
+//! matrix touches only its blocks, a transpose is an index remap, identity and zero
+//! fold away, `param` values become constants. Function calls are inlined, each call
+//! site with its own state slots. State (ports, `prev`, latches, call state) is loaded
+//! where first read and stored once, at the end of the cycle, with its final value.
+//!
+//! Every instruction is attributed to a source term: a `let`, or one top-level
+//! additive term of an assignment (the operations joining those terms belong to the
+//! assignment itself). Lowering never fails: the checker has already rejected every
+//! law it could not lower.
+
+mod arr;
+mod expr;
+mod linalg;
+
+use crate::ir::{Buffer, Inst, Layout, Named, Program, Slot, Term, Value};
+use arr::{Arr, E};
+use servolaw_lang::ast::PortClass;
+use servolaw_lang::checked::{CheckedLaw, FnInstanceId, PortId, TExpr, TStmt};
+use servolaw_lang::span::{SourceMap, Span};
+use servolaw_lang::types::{Elem, Shape};
+
+/// Lowers a checked law to unoptimised IR; run [`crate::passes::optimize`] on the result.
+pub fn lower(law: &CheckedLaw, map: &SourceMap) -> Program {
+    let mut l = Lowerer::new(law, map);
+    l.layout_ports();
+    l.body(&law.body);
+    l.finish()
+}
+
+/// The buffer positions `(row, col)` of a shape's stored words, in storage order.
+pub fn positions(shape: &Shape) -> Vec<(usize, usize)> {
+    match shape {
+        Shape::Scalar => vec![(0, 0)],
+        Shape::Vec { len } => (0..*len).map(|i| (i, 0)).collect(),
+        Shape::Mat { rows, cols } => (0..*rows)
+            .flat_map(|r| (0..*cols).map(move |c| (r, c)))
+            .collect(),
+        Shape::Diag { len } => (0..*len).map(|i| (i, i)).collect(),
+        Shape::BlockDiag { blocks } => {
+            let mut out = Vec::new();
+            let mut o = 0;
+            for &b in blocks {
+                for r in 0..b {
+                    for c in 0..b {
+                        out.push((o + r, o + c));
+                    }
+                }
+                o += b;
+            }
+            out
+        }
+    }
+}
+
+/// Where the current values of one body live: the law body, or one inlined call.
+#[derive(Default)]
+struct Frame {
+    params: Vec<Arr>,
+    locals: Vec<Option<Arr>>,
+    /// Current value of each function state, and its first slot offset.
+    states: Vec<(Arr, u32, Shape)>,
+}
+
+pub(crate) struct Lowerer<'a> {
+    law: &'a CheckedLaw,
+    map: &'a SourceMap,
+    insts: Vec<Inst>,
+    spans: Vec<Span>,
+    term_of: Vec<u32>,
+    terms: Vec<Term>,
+    cur_term: u32,
+    layout: Layout,
+    /// Per port: its buffer offset (inputs, state, outputs) once laid out.
+    port_offset: Vec<u32>,
+    /// Per port: its current value, once read or assigned.
+    port_value: Vec<Option<Arr>>,
+    frames: Vec<Frame>,
+    /// State words to store at the end of the cycle: (offset, shape, final value).
+    deferred: Vec<(u32, Shape, Arr)>,
+    named: Vec<Named>,
+}
+
+impl<'a> Lowerer<'a> {
+    fn new(law: &'a CheckedLaw, map: &'a SourceMap) -> Lowerer<'a> {
+        let mut l = Lowerer {
+            law,
+            map,
+            insts: Vec::new(),
+            spans: Vec::new(),
+            term_of: Vec::new(),
+            terms: Vec::new(),
+            cur_term: 0,
+            layout: Layout::default(),
+            port_offset: vec![0; law.ports.len()],
+            port_value: vec![None; law.ports.len()],
+            frames: vec![Frame::default()],
+            deferred: Vec::new(),
+            named: Vec::new(),
+        };
+        l.begin_term(law.name.clone(), law.span);
+        l
+    }
+
+    /// Gives every port its buffer slot, in declaration order within each buffer.
+    fn layout_ports(&mut self) {
+        for (i, port) in self.law.ports.iter().enumerate() {
+            let len = port.ty.shape.words() as u32;
+            let (slots, total) = match port.class {
+                PortClass::In | PortClass::Gain | PortClass::Feedback | PortClass::Model => {
+                    (&mut self.layout.inputs, &mut self.layout.input_len)
+                }
+                PortClass::State => (&mut self.layout.state, &mut self.layout.state_len),
+                PortClass::Out => (&mut self.layout.outputs, &mut self.layout.output_len),
+                PortClass::Param => continue,
+            };
+            slots.push(Slot {
+                name: port.name.clone(),
+                class: port.class,
+                shape: port.ty.shape.clone(),
+                offset: *total,
+                len,
+            });
+            self.port_offset[i] = *total;
+            *total += len;
+            if port.class == PortClass::State {
+                let init = port.value.clone().unwrap_or_default();
+                self.layout
+                    .state_init
+                    .extend((0..len as usize).map(|k| init.get(k).copied().unwrap_or(0.0)));
+            }
+        }
+    }
+
+    /// Reserves `shape.words()` state words with the given initial values.
+    fn alloc_state(&mut self, name: String, shape: &Shape, init: &[f64]) -> u32 {
+        let len = shape.words() as u32;
+        let offset = self.layout.state_len;
+        self.layout.state.push(Slot {
+            name,
+            class: PortClass::State,
+            shape: shape.clone(),
+            offset,
+            len,
+        });
+        self.layout.state_len += len;
+        self.layout
+            .state_init
+            .extend((0..len as usize).map(|k| init.get(k).copied().unwrap_or(0.0)));
+        offset
+    }
+
+    /// `"name@line:col"`, a readable unique name for internal state.
+    fn site_name(&self, what: &str, span: Span) -> String {
+        let (line, col) = self.map.line_col(span.file, span.start);
+        format!("{what}@{line}:{col}")
+    }
+
+    fn begin_term(&mut self, label: String, span: Span) {
+        let (line, col) = self.map.line_col(span.file, span.start);
+        let text = one_line(self.map.snippet(span));
+        self.terms.push(Term {
+            label: if label.is_empty() {
+                text.clone()
+            } else {
+                label
+            },
+            text,
+            line,
+            col,
+            span,
+        });
+        self.cur_term = (self.terms.len() - 1) as u32;
+    }
+
+    fn in_law_body(&self) -> bool {
+        self.frames.len() == 1
+    }
+
+    pub(crate) fn emit(&mut self, inst: Inst) -> Value {
+        let span = self.terms[self.cur_term as usize].span;
+        self.insts.push(inst);
+        self.spans.push(span);
+        self.term_of.push(self.cur_term);
+        Value((self.insts.len() - 1) as u32)
+    }
+
+    /// Loads a value of `shape` from `buf` at `offset`, keeping its structure.
+    fn load_shaped(&mut self, buf: Buffer, offset: u32, shape: &Shape, elem: Elem) -> Arr {
+        let (rows, cols) = (shape.rows(), shape.cols());
+        let mut a = Arr::filled(rows, cols, E::Zero);
+        for (k, (r, c)) in positions(shape).into_iter().enumerate() {
+            let mut v = self.emit(Inst::Load {
+                buf,
+                offset: offset + k as u32,
+            });
+            if elem == Elem::Bool {
+                v = self.f64_to_bool(v);
+            }
+            a.elems[r * cols + c] = E::V(v);
+        }
+        a
+    }
+
+    /// Stores the stored words of `shape` taken from `value`.
+    fn store_shaped(&mut self, buf: Buffer, offset: u32, shape: &Shape, value: &Arr, elem: Elem) {
+        for (k, (r, c)) in positions(shape).into_iter().enumerate() {
+            let mut v = self.materialise(value.at_broadcast(r, c));
+            if elem == Elem::Bool {
+                v = self.bool_to_f64(v);
+            }
+            self.emit(Inst::Store {
+                buf,
+                offset: offset + k as u32,
+                value: v,
+            });
+        }
+    }
+
+    fn port(&mut self, id: PortId) -> Arr {
+        let i = id.0 as usize;
+        if let Some(v) = &self.port_value[i] {
+            return v.clone();
+        }
+        let port = &self.law.ports[i];
+        let (shape, elem, offset) = (port.ty.shape.clone(), port.ty.elem, self.port_offset[i]);
+        let value = match port.class {
+            PortClass::Param => {
+                let vals = port.value.clone().unwrap_or_default();
+                self.const_shaped(&shape, &vals)
+            }
+            PortClass::State => self.load_shaped(Buffer::State, offset, &shape, elem),
+            // Out ports are never read before assignment (the checker forbids it).
+            _ => self.load_shaped(Buffer::Input, offset, &shape, elem),
+        };
+        self.port_value[i] = Some(value.clone());
+        value
+    }
+
+    /// An array of `shape` whose stored words are the constants `vals` (broadcast).
+    fn const_shaped(&mut self, shape: &Shape, vals: &[f64]) -> Arr {
+        let cols = shape.cols();
+        let mut a = Arr::filled(shape.rows(), cols, E::Zero);
+        for (k, (r, c)) in positions(shape).into_iter().enumerate() {
+            let x = vals.get(k).or(vals.first()).copied().unwrap_or(0.0);
+            a.elems[r * cols + c] = E::V(self.konst(x));
+        }
+        a
+    }
+
+    fn body(&mut self, stmts: &[TStmt]) -> Option<Arr> {
+        for stmt in stmts {
+            if let Some(ret) = self.stmt(stmt) {
+                return Some(ret);
+            }
+        }
+        None
+    }
+
+    fn stmt(&mut self, stmt: &TStmt) -> Option<Arr> {
+        match stmt {
+            TStmt::Let {
+                local,
+                name,
+                doc,
+                value,
+                span,
+            } => {
+                if self.in_law_body() {
+                    self.begin_term(doc.clone(), *span);
+                }
+                let v = self.expr(value);
+                if self.in_law_body() {
+                    self.record_named(name.clone(), &value.ty.shape, &v);
+                }
+                let frame = self.frames.last_mut().expect("a frame is always active");
+                let i = local.0 as usize;
+                if frame.locals.len() <= i {
+                    frame.locals.resize(i + 1, None);
+                }
+                frame.locals[i] = Some(v);
+            }
+            TStmt::AssignOut { port, value, span } => {
+                let v = self.assigned(value, *span);
+                let p = &self.law.ports[port.0 as usize];
+                let (shape, elem) = (p.ty.shape.clone(), p.ty.elem);
+                let offset = self.port_offset[port.0 as usize];
+                self.store_shaped(Buffer::Output, offset, &shape, &v, elem);
+                self.record_named(p.name.clone(), &shape, &v);
+            }
+            TStmt::AssignState { port, value, span } => {
+                let v = self.assigned(value, *span);
+                let p = &self.law.ports[port.0 as usize];
+                let shape = p.ty.shape.clone();
+                let offset = self.port_offset[port.0 as usize];
+                self.record_named(p.name.clone(), &shape, &v);
+                self.port_value[port.0 as usize] = Some(v.clone());
+                self.deferred_store(offset, shape, v);
+            }
+            TStmt::AssignFnState { state, value, .. } => {
+                let v = self.expr(value);
+                let frame = self.frames.last_mut().expect("a frame is always active");
+                if let Some(slot) = frame.states.get_mut(state.0 as usize) {
+                    slot.0 = v;
+                }
+            }
+            TStmt::Return { value, .. } => return Some(self.expr(value)),
+        }
+        None
+    }
+
+    /// Lowers the right-hand side of an assignment, giving each top-level additive
+    /// term its own row in the op report and the joining adds to the statement.
+    fn assigned(&mut self, value: &TExpr, span: Span) -> Arr {
+        if !self.in_law_body() {
+            return self.expr(value);
+        }
+        let mut leaves = Vec::new();
+        expr::additive_spine(value, &mut leaves);
+        if leaves.len() < 2 {
+            self.begin_term(String::new(), span);
+            return self.expr(value);
+        }
+        let mut vals = Vec::with_capacity(leaves.len());
+        for (_, leaf) in &leaves {
+            self.begin_term(String::new(), leaf.span);
+            vals.push(self.expr(leaf));
+        }
+        let (line, _) = self.map.line_col(span.file, span.start);
+        self.begin_term(format!("additions joining the terms (line {line})"), span);
+        let mut acc = vals[0].clone();
+        for ((sub, _), v) in leaves.iter().zip(vals).skip(1) {
+            acc = if *sub {
+                self.zip(&acc, &v, Self::sub_e)
+            } else {
+                self.zip(&acc, &v, Self::add_e)
+            };
+        }
+        acc
+    }
+
+    fn deferred_store(&mut self, offset: u32, shape: Shape, value: Arr) {
+        if let Some(d) = self.deferred.iter_mut().find(|d| d.0 == offset) {
+            d.2 = value;
+        } else {
+            self.deferred.push((offset, shape, value));
+        }
+    }
+
+    fn record_named(&mut self, name: String, shape: &Shape, v: &Arr) {
+        let values = positions(shape)
+            .into_iter()
+            .map(|(r, c)| self.materialise(v.at_broadcast(r, c)))
+            .collect();
+        self.named.push(Named {
+            name,
+            shape: shape.clone(),
+            values,
+        });
+    }
+
+    /// Inlines a call of a function instance; its states live in fresh slots of this
+    /// call site.
+    fn call(&mut self, instance: FnInstanceId, args: Vec<Arr>, span: Span) -> Arr {
+        let f = &self.law.functions[instance.0 as usize];
+        let site = self.site_name(&f.name, span);
+        let mut states = Vec::with_capacity(f.states.len());
+        for st in &f.states {
+            let offset = self.alloc_state(format!("{site}.{}", st.name), &st.ty.shape, &st.init);
+            let v = self.load_shaped(Buffer::State, offset, &st.ty.shape, st.ty.elem);
+            states.push((v, offset, st.ty.shape.clone()));
+        }
+        self.frames.push(Frame {
+            params: args,
+            locals: Vec::new(),
+            states,
+        });
+        let ret = self.body(&f.body);
+        let frame = self.frames.pop().expect("pushed above");
+        for (v, offset, shape) in frame.states {
+            self.deferred_store(offset, shape, v);
+        }
+        let ty = &f.ret;
+        ret.unwrap_or_else(|| Arr::filled(ty.shape.rows(), ty.shape.cols(), E::Zero))
+    }
+
+    fn finish(mut self) -> Program {
+        self.begin_term("state updates".into(), self.law.span);
+        for (offset, shape, value) in std::mem::take(&mut self.deferred) {
+            self.store_shaped(Buffer::State, offset, &shape, &value, Elem::Real);
+        }
+        Program {
+            name: self.law.name.clone(),
+            rate_hz: self.law.rate_hz,
+            insts: self.insts,
+            spans: self.spans,
+            term_of: self.term_of,
+            terms: self.terms,
+            layout: self.layout,
+            named: self.named,
+        }
+    }
+}
+
+/// The first line of a snippet, with runs of white space folded, for report rows.
+fn one_line(s: &str) -> String {
+    let folded: Vec<&str> = s.split_whitespace().collect();
+    let t = folded.join(" ");
+    if t.chars().count() > 60 {
+        let cut: String = t.chars().take(57).collect();
+        format!("{cut}...")
+    } else {
+        t
+    }
+}

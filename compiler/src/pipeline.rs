@@ -1,0 +1,133 @@
+//! The whole compile, text to counted program: check → lower → optimise → count →
+//! budget. This is what the command-line program, the runtime's hot swap and the tests
+//! call; backends are built from [`Compiled::program`].
+
+use crate::budget::{check_budget, BudgetOutcome};
+use crate::counts::{count, Report};
+use crate::ir::Program;
+use serde::Serialize;
+use servolaw_lang::ast::PortClass;
+use servolaw_lang::checked::CheckedLaw;
+use servolaw_lang::diagnostic::Diagnostic;
+use servolaw_lang::span::{FileId, SourceMap};
+use std::collections::BTreeMap;
+
+pub use servolaw_lang::Options;
+
+/// A law that checked clean and fits its budget.
+#[derive(Clone, Debug)]
+pub struct Compiled {
+    pub law: CheckedLaw,
+    /// The optimised IR both backends execute.
+    pub program: Program,
+    /// Op counts of `program`, in total and per source term.
+    pub report: Report,
+    pub budget: Option<BudgetOutcome>,
+    pub interface: InterfaceWords,
+    /// Warnings from the checker (unused ports …).
+    pub warnings: Vec<Diagnostic>,
+}
+
+/// A law's sources: the law file (id 0) and the library files after it.
+pub struct Sources {
+    pub map: SourceMap,
+    pub law: FileId,
+    pub library: Vec<FileId>,
+}
+
+impl Sources {
+    /// The law text `text` named `name`, with `library` (path, text) files in scope.
+    pub fn new(name: &str, text: &str, library: &[(&str, &str)]) -> Sources {
+        let mut map = SourceMap::new();
+        let law = map.add(name, text);
+        let library = library.iter().map(|(n, t)| map.add(*n, *t)).collect();
+        Sources { map, law, library }
+    }
+}
+
+/// Compiles the law of `sources`. The error list holds every error diagnostic
+/// (and the warnings found before them).
+pub fn compile(sources: &Sources, options: &Options) -> Result<Compiled, Vec<Diagnostic>> {
+    let checked = servolaw_lang::check(&sources.map, sources.law, &sources.library, options);
+    let (law, diagnostics) = (checked.law, checked.diagnostics);
+    let Some(law) = law else {
+        let mut diags = diagnostics;
+        if !diags.iter().any(Diagnostic::is_error) {
+            let span = servolaw_lang::span::Span::new(sources.law, 0, 0);
+            diags.push(
+                Diagnostic::error("E0103", "this file has no `law` to compile", span).with_help(
+                    "a law file holds `law NAME { ... }`; library files hold only `fn`s",
+                ),
+            );
+        }
+        return Err(diags);
+    };
+    let program = crate::passes::optimize(crate::lower::lower(&law, &sources.map));
+    let report = count(&program);
+    let budget = match &law.budget {
+        Some(b) => match check_budget(&report, b, law.rate_hz) {
+            Ok(outcome) => Some(outcome),
+            Err(d) => {
+                let mut diags = diagnostics;
+                diags.push(d);
+                return Err(diags);
+            }
+        },
+        None => None,
+    };
+    let interface = interface_words(&law);
+    Ok(Compiled {
+        law,
+        program,
+        report,
+        budget,
+        interface,
+        warnings: diagnostics,
+    })
+}
+
+/// How many `f64` words cross each interface per cycle (the note's §8.3 estimate is
+/// 128 words Planning → Execution and about 154 World Modeling → Execution for 7 DOF,
+/// of which 21 change every cycle).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct InterfaceWords {
+    /// Words per port class (`in`, `gain`, `feedback`, `model`, `state`, `out`).
+    pub per_class: BTreeMap<String, usize>,
+    /// `in` + `gain` ports plus one word naming the algorithm.
+    pub planning_to_execution: usize,
+    /// `feedback` + `model` ports.
+    pub world_model_to_execution: usize,
+    /// Of those, the `feedback` words that must be fresh every cycle.
+    pub world_model_every_cycle: usize,
+    /// `out` ports.
+    pub execution_to_plant: usize,
+}
+
+fn interface_words(law: &CheckedLaw) -> InterfaceWords {
+    let mut w = InterfaceWords::default();
+    for port in &law.ports {
+        let words = port.ty.shape.words();
+        let class = match port.class {
+            PortClass::In => "in",
+            PortClass::Gain => "gain",
+            PortClass::Feedback => "feedback",
+            PortClass::Model => "model",
+            PortClass::Param => "param",
+            PortClass::State => "state",
+            PortClass::Out => "out",
+        };
+        *w.per_class.entry(class.to_string()).or_default() += words;
+        match port.class {
+            PortClass::In | PortClass::Gain => w.planning_to_execution += words,
+            PortClass::Feedback => {
+                w.world_model_to_execution += words;
+                w.world_model_every_cycle += words;
+            }
+            PortClass::Model => w.world_model_to_execution += words,
+            PortClass::Out => w.execution_to_plant += words,
+            PortClass::Param | PortClass::State => {}
+        }
+    }
+    w.planning_to_execution += 1;
+    w
+}

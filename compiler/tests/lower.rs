@@ -1,0 +1,105 @@
+//! Lowering: hand-derived op counts for small laws, and interpreter results against
+//! hand-computed values.
+
+use servolaw_compiler::counts::OpCounts;
+use servolaw_compiler::pipeline::{compile, Compiled, Options, Sources};
+use servolaw_compiler::{Backend, Executable};
+
+fn compile_text(text: &str, n: usize) -> Compiled {
+    let src = Sources::new("test.law", text, &[]);
+    let mut options = Options::default();
+    options.sizes.insert("n".into(), n);
+    match compile(&src, &options) {
+        Ok(c) => c,
+        Err(d) => panic!("{}", servolaw_lang::render::human(&src.map, &d, false)),
+    }
+}
+
+const PD: &str = "law pd {
+    space joint;
+    rate 1 kHz;
+    in zd, zd_dot, zd_ddot : vec[n];
+    gain Kp, Kv : diag[n];
+    feedback z, z_dot : vec[n];
+    out tau_act : vec[n];
+    tau_act = Kp * (zd - z) + Kv * (zd_dot - z_dot) + zd_ddot;
+}";
+
+#[test]
+fn pd_costs_two_multiplies_and_four_adds_per_joint() {
+    let c = compile_text(PD, 6);
+    let want = OpCounts {
+        mul: 12,
+        add: 24,
+        ..OpCounts::default()
+    };
+    assert_eq!(c.report.total, want);
+}
+
+#[test]
+fn pd_interpreter_matches_the_equation() {
+    let c = compile_text(PD, 2);
+    let mut exe = Executable::new(&c.program, Backend::Interp).unwrap();
+    let layout = exe.layout().clone();
+    let mut input = vec![0.0; layout.input_len as usize];
+    let mut set = |name: &str, v: &[f64]| {
+        let s = layout.input(name).unwrap();
+        input[s.offset as usize..s.offset as usize + v.len()].copy_from_slice(v);
+    };
+    set("zd", &[1.0, 2.0]);
+    set("z", &[0.5, 2.5]);
+    set("zd_dot", &[0.1, 0.0]);
+    set("z_dot", &[0.0, 0.2]);
+    set("zd_ddot", &[3.0, 4.0]);
+    set("Kp", &[10.0, 20.0]);
+    set("Kv", &[2.0, 3.0]);
+    let mut state = layout.state_init.clone();
+    let mut out = vec![0.0; layout.output_len as usize];
+    exe.eval(&input, &mut state, &mut out).unwrap();
+    // 10·0.5 + 2·0.1 + 3 and 20·(−0.5) + 3·(−0.2) + 4, by hand.
+    assert_eq!(
+        out,
+        vec![10.0 * 0.5 + 2.0 * 0.1 + 3.0, 20.0 * -0.5 + 3.0 * -0.2 + 4.0]
+    );
+}
+
+#[test]
+fn blockdiag_selection_touches_only_its_blocks() {
+    let c = compile_text(
+        "law s { space world; rate 1 kHz;
+           in S : blockdiag[3, 3]; in fd : vec[6]; out tau_act : vec[n]; model J : mat[6, n];
+           tau_act = J' * (S * fd); }",
+        6,
+    );
+    // S·fd: 6 rows × 3 = 18 mul, 12 add; Jᵀ·v: 36 mul, 30 add.
+    assert_eq!((c.report.total.mul, c.report.total.add), (54, 42));
+}
+
+#[test]
+fn state_integrates_and_prev_delays() {
+    let c = compile_text(
+        "law i { space joint; rate 100 Hz;
+           in zd : vec[n]; feedback z : vec[n]; out tau_act : vec[n];
+           state s : vec[n] = 0;
+           s = s + dt * (zd - z);
+           tau_act = s + prev(zd - z); }",
+        1,
+    );
+    let mut exe = Executable::new(&c.program, Backend::Jit).unwrap();
+    let layout = exe.layout().clone();
+    let mut state = layout.state_init.clone();
+    let mut out = vec![0.0; 1];
+    let zd = layout.input("zd").unwrap().offset as usize;
+    let mut outs = Vec::new();
+    for e in [1.0, 2.0, 3.0] {
+        let mut input = vec![0.0; layout.input_len as usize];
+        input[zd] = e;
+        exe.eval(&input, &mut state, &mut out).unwrap();
+        outs.push(out[0]);
+    }
+    // s = 0.01, 0.03, 0.06; prev(e) = 0, 1, 2.
+    assert_eq!(
+        outs,
+        vec![0.01, 0.01 + 0.02 + 1.0, 0.01 + 0.02 + 0.03 + 2.0]
+    );
+}
