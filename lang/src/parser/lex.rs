@@ -112,7 +112,7 @@ pub fn kw<'a>(w: &'static str) -> impl FnMut(In<'a>) -> PResult<'a, usize> {
         let (i, _) = sp(i)?;
         let start = i.location_offset();
         let frag = *i.fragment();
-        let follows = frag[w.len().min(frag.len())..].chars().next();
+        let follows = frag.get(w.len()..).and_then(|r| r.chars().next());
         if frag.starts_with(w) && !follows.is_some_and(is_ident_char) {
             Ok((i.slice(w.len()..), start))
         } else {
