@@ -34,7 +34,12 @@ fn run_against(
         setup(&mut h, &mut rng);
         let want = reference(&h);
         h.step();
-        assert_close(&format!("{law} (n = {n}) cycle {k}"), &h.out(&out), &want, REL);
+        assert_close(
+            &format!("{law} (n = {n}) cycle {k}"),
+            &h.out(&out),
+            &want,
+            REL,
+        );
     }
     h
 }
@@ -54,7 +59,8 @@ fn m(h: &Harness, name: &str) -> M {
 
 /// Kp(zd − z) + Kv(żd − ż) (+ z̈d when `acc`).
 fn pd_terms(h: &Harness, acc: bool) -> V {
-    let mut t = m(h, "Kp") * (v(h, "zd") - v(h, "z")) + m(h, "Kv") * (v(h, "zd_dot") - v(h, "z_dot"));
+    let mut t =
+        m(h, "Kp") * (v(h, "zd") - v(h, "z")) + m(h, "Kv") * (v(h, "zd_dot") - v(h, "z_dot"));
     if acc {
         t += v(h, "zd_ddot");
     }
@@ -90,21 +96,27 @@ fn computed_torque_matches_the_note() {
 fn computed_torque_cartesian_matches_the_note() {
     for n in [6, 7] {
         stateless("computed_torque_cartesian", n, |h| {
-            m(h, "J").transpose() * (m(h, "Mx") * pd_terms(h, true)) + v(h, "tau_cent_x") + v(h, "tau_gravity")
+            m(h, "J").transpose() * (m(h, "Mx") * pd_terms(h, true))
+                + v(h, "tau_cent_x")
+                + v(h, "tau_gravity")
         });
     }
 }
 
 #[test]
 fn feedforward_laws_match_the_note() {
-    stateless("model_feedforward", 6, |h| v(h, "tau_model") + pd_terms(h, true));
+    stateless("model_feedforward", 6, |h| {
+        v(h, "tau_model") + pd_terms(h, true)
+    });
     stateless("model_only", 6, |h| v(h, "tau_model"));
     stateless("torque_passthrough", 7, |h| v(h, "fd"));
 }
 
 #[test]
 fn avoidance_matches_the_note() {
-    stateless("avoidance", 7, |h| m(h, "J").transpose() * pd_terms(h, true) + v(h, "tau_avd"));
+    stateless("avoidance", 7, |h| {
+        m(h, "J").transpose() * pd_terms(h, true) + v(h, "tau_avd")
+    });
 }
 
 /// The reformulated operational-space law (§8.3) with J, Λ, b̃, g named as given.
@@ -140,7 +152,9 @@ fn operational_space_redundant_matches_the_note() {
         stateless("operational_space_redundant", n, |h| {
             let kvq = v(h, "Kvq")[0];
             let extra = kvq * v(h, "z_dot");
-            op_space(h, "J_r", "Lambda_r", "f_x", extra) - kvq * (m(h, "A_r") * v(h, "theta_dot")) + v(h, "b") + v(h, "g")
+            op_space(h, "J_r", "Lambda_r", "f_x", extra) - kvq * (m(h, "A_r") * v(h, "theta_dot"))
+                + v(h, "b")
+                + v(h, "g")
         });
     }
 }
@@ -165,13 +179,7 @@ fn robust_computed_torque_matches_its_equation() {
                 let e = v(h, "zd") - v(h, "z");
                 let ed = v(h, "zd_dot") - v(h, "z_dot");
                 let s = &ed + lam * &e;
-                let sw = s.map(|x| {
-                    if x.abs() <= phi {
-                        x / phi
-                    } else {
-                        x.signum()
-                    }
-                });
+                let sw = s.map(|x| if x.abs() <= phi { x / phi } else { x.signum() });
                 let qdd = m(h, "Kp") * e + m(h, "Kv") * ed + v(h, "zd_ddot") + rho * sw;
                 m(h, "M") * qdd + v(h, "tau_cent") + v(h, "tau_gravity")
             },
@@ -242,7 +250,11 @@ struct LeadLag {
 impl LeadLag {
     fn from_law(h: &Harness, n: usize) -> LeadLag {
         let c = ["k1", "k2", "l1", "l2", "d1", "d2", "b_ll"].map(|p| h.param1(p));
-        LeadLag { c, w1: V::zeros(n), w2: V::zeros(n) }
+        LeadLag {
+            c,
+            w1: V::zeros(n),
+            w2: V::zeros(n),
+        }
     }
     fn step(&mut self, e: &V) -> V {
         let [k1, k2, l1, l2, d1, d2, b] = self.c;
@@ -258,36 +270,58 @@ impl LeadLag {
 #[test]
 fn pid_integrates_the_position_error() {
     let mut i = Integrator::new(7);
-    let h = run_against("pid", 7, 20, |_, _| {}, |h| {
-        let s = i.step(h.dt(), &(v(h, "zd") - v(h, "z")));
-        pd_terms(h, true) + m(h, "Ki") * s
-    });
+    let h = run_against(
+        "pid",
+        7,
+        20,
+        |_, _| {},
+        |h| {
+            let s = i.step(h.dt(), &(v(h, "zd") - v(h, "z")));
+            pd_terms(h, true) + m(h, "Ki") * s
+        },
+    );
     assert_eq!(h.cycle, 20);
 }
 
 #[test]
 fn pid_cartesian_integrates_the_pose_error() {
     let mut i = Integrator::new(6);
-    run_against("pid_cartesian", 7, 20, |_, _| {}, |h| {
-        let s = i.step(h.dt(), &(v(h, "zd") - v(h, "z")));
-        m(h, "J").transpose() * (pd_terms(h, true) + m(h, "Ki") * s)
-    });
+    run_against(
+        "pid_cartesian",
+        7,
+        20,
+        |_, _| {},
+        |h| {
+            let s = i.step(h.dt(), &(v(h, "zd") - v(h, "z")));
+            m(h, "J").transpose() * (pd_terms(h, true) + m(h, "Ki") * s)
+        },
+    );
 }
 
 #[test]
 fn motor_space_follows_the_lag_lead_equations() {
     let p = Harness::law("motor_space", 6);
     let mut ll = LeadLag::from_law(&p, 6);
-    run_against("motor_space", 6, 30, |_, _| {}, |h| {
-        let e = v(h, "zd") - v(h, "z");
-        m(h, "Kp") * &e + v(h, "v") + ll.step(&e)
-    });
+    run_against(
+        "motor_space",
+        6,
+        30,
+        |_, _| {},
+        |h| {
+            let e = v(h, "zd") - v(h, "z");
+            m(h, "Kp") * &e + v(h, "v") + ll.step(&e)
+        },
+    );
 }
 
 /// The deadband-and-limit function written case by case.
 fn dblmt(x: &V, dead: f64, lim: f64) -> V {
     x.map(|e| {
-        let band = if e.abs() <= dead { 0.0 } else { e.signum() * (e.abs() - dead) };
+        let band = if e.abs() <= dead {
+            0.0
+        } else {
+            e.signum() * (e.abs() - dead)
+        };
         band.max(-lim).min(lim)
     })
 }
@@ -309,7 +343,10 @@ fn stiffness_follows_lead_lag_and_deadbanded_integral() {
             let ef = &ep + (v(h, "fd") - m(h, "J").transpose() * v(h, "f_x"));
             let damp = m(h, "Kv") * (m(h, "M") * (v(h, "zd_dot") - v(h, "z_dot")));
             let s = i.step(h.dt(), &dblmt(&ef, dead, lim));
-            ep + v(h, "fd") + damp + v(h, "tau_friction") + v(h, "tau_gravity")
+            ep + v(h, "fd")
+                + damp
+                + v(h, "tau_friction")
+                + v(h, "tau_gravity")
                 + m(h, "Kpf") * ll.step(&ef)
                 + m(h, "Kif") * s
         },
@@ -319,13 +356,19 @@ fn stiffness_follows_lead_lag_and_deadbanded_integral() {
 #[test]
 fn accommodation_integrates_the_velocity_command_from_the_start_position() {
     let mut pos: Option<V> = None;
-    let h = run_against("accommodation", 6, 20, |_, _| {}, |h| {
-        let vd = v(h, "zd_dot") - m(h, "Kpf") * (m(h, "J").transpose() * v(h, "f_x"));
-        let start = pos.take().unwrap_or_else(|| v(h, "z"));
-        let p = start + h.dt() * &vd;
-        pos = Some(p.clone());
-        m(h, "Kv") * (vd - v(h, "z_dot")) + m(h, "Kp") * (p - v(h, "z"))
-    });
+    let h = run_against(
+        "accommodation",
+        6,
+        20,
+        |_, _| {},
+        |h| {
+            let vd = v(h, "zd_dot") - m(h, "Kpf") * (m(h, "J").transpose() * v(h, "f_x"));
+            let start = pos.take().unwrap_or_else(|| v(h, "z"));
+            let p = start + h.dt() * &vd;
+            pos = Some(p.clone());
+            m(h, "Kv") * (vd - v(h, "z_dot")) + m(h, "Kp") * (p - v(h, "z"))
+        },
+    );
     let want = pos.expect("stepped");
     assert_close("pos state", &V::from_vec(h.state("pos")), &want, REL);
 }
@@ -347,7 +390,10 @@ fn hybrid_integrates_position_and_limited_force_errors() {
             let ef = j.transpose() * (&s * (v(h, "fd") - v(h, "f_x")));
             let si = ip.step(h.dt(), &ep);
             let sf = iff.step(h.dt(), &clampv(&ef, -f_lim, f_lim));
-            m(h, "Kp") * ep + m(h, "Kv") * ev + m(h, "Ki") * si + j.transpose() * (&s * v(h, "fd"))
+            m(h, "Kp") * ep
+                + m(h, "Kv") * ev
+                + m(h, "Ki") * si
+                + j.transpose() * (&s * v(h, "fd"))
                 + m(h, "Kpf") * ef
                 + m(h, "Kif") * sf
         },
@@ -358,21 +404,28 @@ fn hybrid_integrates_position_and_limited_force_errors() {
 fn hybrid_jt_integrates_and_differentiates_forces() {
     let (mut ip, mut iff) = (Integrator::new(6), Integrator::new(6));
     let mut last_f: Option<V> = None;
-    run_against("hybrid_jt", 7, 20, |_, _| {}, |h| {
-        let (s, sp) = (m(h, "S"), m(h, "Sp"));
-        let ep = &sp * (v(h, "zd") - v(h, "z"));
-        let ef = &s * (v(h, "fd") - v(h, "f_x"));
-        let f = v(h, "f_x");
-        let f_dot = last_f.as_ref().map_or(V::zeros(6), |l| (&f - l) / h.dt());
-        last_f = Some(f);
-        let inner = m(h, "Kp") * &ep + m(h, "Kv") * (&sp * (v(h, "zd_dot") - v(h, "z_dot")))
-            + m(h, "Ki") * ip.step(h.dt(), &ep)
-            + &s * v(h, "fd")
-            + m(h, "Kpf") * &ef
-            + m(h, "Kvf") * (&s * (v(h, "fd_dot") - f_dot))
-            + m(h, "Kif") * iff.step(h.dt(), &ef);
-        m(h, "J").transpose() * inner
-    });
+    run_against(
+        "hybrid_jt",
+        7,
+        20,
+        |_, _| {},
+        |h| {
+            let (s, sp) = (m(h, "S"), m(h, "Sp"));
+            let ep = &sp * (v(h, "zd") - v(h, "z"));
+            let ef = &s * (v(h, "fd") - v(h, "f_x"));
+            let f = v(h, "f_x");
+            let f_dot = last_f.as_ref().map_or(V::zeros(6), |l| (&f - l) / h.dt());
+            last_f = Some(f);
+            let inner = m(h, "Kp") * &ep
+                + m(h, "Kv") * (&sp * (v(h, "zd_dot") - v(h, "z_dot")))
+                + m(h, "Ki") * ip.step(h.dt(), &ep)
+                + &s * v(h, "fd")
+                + m(h, "Kpf") * &ef
+                + m(h, "Kvf") * (&s * (v(h, "fd_dot") - f_dot))
+                + m(h, "Kif") * iff.step(h.dt(), &ef);
+            m(h, "J").transpose() * inner
+        },
+    );
 }
 
 #[test]
@@ -406,8 +459,166 @@ fn reflex_latch_trips_on_the_torque_limit_and_holds() {
             if tripped {
                 -(m(h, "Kpf") * (jt * v(h, "f_x")))
             } else {
-                jt * (m(h, "Kp") * (v(h, "zd") - v(h, "z")) + m(h, "Kv") * (v(h, "zd_dot") - v(h, "z_dot")))
+                jt * (m(h, "Kp") * (v(h, "zd") - v(h, "z"))
+                    + m(h, "Kv") * (v(h, "zd_dot") - v(h, "z_dot")))
             }
         },
     );
+}
+
+/// The reference model a·ÿ + b·ẏ + y = r discretised by backward differences, solved as
+/// the 2 × 2 linear system in (y(n), ẏ(n)): y − dt·ẏ = y(n−1) and
+/// y + (a/dt + b)·ẏ = r + (a/dt)·ẏ(n−1). Returns (y, ẏ, ÿ).
+struct RefModel {
+    y: f64,
+    yd: f64,
+}
+
+impl RefModel {
+    fn step(&mut self, r: f64, a: f64, b: f64, dt: f64) -> (f64, f64, f64) {
+        let lhs = nalgebra::Matrix2::new(1.0, -dt, 1.0, a / dt + b);
+        let rhs = nalgebra::Vector2::new(self.y, r + a / dt * self.yd);
+        let s = lhs.lu().solve(&rhs).expect("regular");
+        let ydd = (s[1] - self.yd) / dt;
+        (self.y, self.yd) = (s[0], s[1]);
+        (s[0], s[1], ydd)
+    }
+}
+
+/// Dubowsky's MRAC for one joint, as DESIGN.md §6 states it but for the sign of the
+/// (Kv/Kp)·K̇p term: β = Kv/Kp is what the rule adapts, so K̇v = Kp·β̇ + (Kv/Kp)·K̇p
+/// (see algorithms/mrac.law; `mrac_with_the_printed_sign_diverges` shows why).
+struct Mrac {
+    a: f64,
+    b: f64,
+    q: [f64; 3],
+    kp: f64,
+    kv: f64,
+    /// +1 for the derived rule, −1 for the note's printed sign.
+    sign: f64,
+    models: [RefModel; 3],
+    last_theta_dot: Option<f64>,
+}
+
+impl Mrac {
+    fn from_law(h: &Harness, joint: usize) -> Mrac {
+        let rest = || RefModel { y: 0.0, yd: 0.0 };
+        Mrac {
+            a: h.param("a_m")[joint],
+            b: h.param("b_m")[joint],
+            q: [h.param1("q0"), h.param1("q1"), h.param1("q2")],
+            kp: h.state("kp")[joint],
+            kv: h.state("kv")[joint],
+            sign: 1.0,
+            models: [rest(), rest(), rest()],
+            last_theta_dot: None,
+        }
+    }
+
+    /// One cycle: the torque, then the gains advance. Also returns the criterion q·e.
+    fn step(&mut self, r: f64, theta: f64, theta_dot: f64, dt: f64) -> (f64, f64) {
+        let (a, b, [q0, q1, q2]) = (self.a, self.b, self.q);
+        let (y, yd, ydd) = self.models[0].step(r, a, b, dt);
+        let (u, ud, udd) = self.models[1].step(-ydd, a, b, dt);
+        let (w, wd, wdd) = self.models[2].step(-yd, a, b, dt);
+        let theta_ddot = self.last_theta_dot.map_or(0.0, |l| (theta_dot - l) / dt);
+        self.last_theta_dot = Some(theta_dot);
+        let err = q0 * (y - theta) + q1 * (yd - theta_dot) + q2 * (ydd - theta_ddot);
+        let kp_dot = -(self.kp / a) * err * (q0 * u + q1 * ud + q2 * udd);
+        let kv_dot =
+            self.kp * err * (q0 * w + q1 * wd + q2 * wdd) + self.sign * self.kv / self.kp * kp_dot;
+        let tau = self.kp * (r - theta) - self.kv * theta_dot;
+        self.kp += dt * kp_dot;
+        self.kv += dt * kv_dot;
+        (tau, err)
+    }
+}
+
+#[test]
+fn mrac_follows_dubowskys_adaptation_rules_cycle_by_cycle() {
+    let p = Harness::law("mrac", 6);
+    let mut joints: Vec<Mrac> = (0..6).map(|i| Mrac::from_law(&p, i)).collect();
+    let h = run_against(
+        "mrac",
+        6,
+        30,
+        |_, _| {},
+        |h| {
+            let (r, z, zd) = (v(h, "zd"), v(h, "z"), v(h, "z_dot"));
+            V::from_fn(6, |i, _| joints[i].step(r[i], z[i], zd[i], h.dt()).0)
+        },
+    );
+    let kp = V::from_iterator(6, joints.iter().map(|j| j.kp));
+    assert_close("adapted kp", &V::from_vec(h.state("kp")), &kp, 1e-9);
+    assert!(
+        kp.iter().all(|k| (k - 100.0).abs() > 1e-9),
+        "the gains moved: {kp:?}"
+    );
+}
+
+/// Runs MRAC on a 1-DOF inertia J·θ̈ = τ following r(t) and returns (mean squared
+/// criterion over the first and the last 2 s, final kp, final kv).
+fn mrac_on_a_plant(inertia: f64, seconds: f64) -> (f64, f64, f64, f64) {
+    let mut h = Harness::law("mrac", 1);
+    let dt = h.dt();
+    let mut model = Mrac::from_law(&h, 0);
+    let (mut theta, mut theta_dot) = (0.0, 0.0);
+    let cycles = (seconds / dt) as usize;
+    let window = (2.0 / dt) as usize;
+    let (mut first, mut last) = (0.0, 0.0);
+    for k in 0..cycles {
+        let t = k as f64 * dt;
+        let r = 0.5 * (2.0 * std::f64::consts::PI * 0.5 * t).sin();
+        h.set_vec("zd", &V::from_element(1, r));
+        h.set_vec("z", &V::from_element(1, theta));
+        h.set_vec("z_dot", &V::from_element(1, theta_dot));
+        let (tau_ref, err) = model.step(r, theta, theta_dot, dt);
+        h.step();
+        let tau = h.out("tau_act")[0];
+        assert!(
+            (tau - tau_ref).abs() <= 1e-9 * tau_ref.abs().max(1.0),
+            "cycle {k}: {tau} vs {tau_ref}"
+        );
+        if k < window {
+            first += err * err / window as f64;
+        } else if k >= cycles - window {
+            last += err * err / window as f64;
+        }
+        // Semi-implicit Euler for the plant.
+        theta_dot += dt * tau / inertia;
+        theta += dt * theta_dot;
+    }
+    (first, last, h.state("kp")[0], h.state("kv")[0])
+}
+
+#[test]
+fn mrac_gains_move_to_reduce_the_model_error_on_a_plant() {
+    let (first, last, kp, kv) = mrac_on_a_plant(2.0, 20.0);
+    // The plant matches the model a = 0.01, b = 0.2 at kp = J/a = 200, kv = b·kp = 40.
+    assert!(
+        last < 1e-6 * first,
+        "criterion² first {first:e} last {last:e}"
+    );
+    assert!((kp - 200.0).abs() < 0.5, "kp {kp}");
+    assert!((kv - 40.0).abs() < 0.5, "kv {kv}");
+}
+
+#[test]
+fn mrac_with_the_printed_sign_diverges() {
+    let h = Harness::law("mrac", 1);
+    let dt = h.dt();
+    let mut model = Mrac::from_law(&h, 0);
+    model.sign = -1.0;
+    let (mut theta, mut theta_dot, mut diverged) = (0.0f64, 0.0f64, false);
+    for k in 0..20_000 {
+        let r = 0.5 * (2.0 * std::f64::consts::PI * 0.5 * k as f64 * dt).sin();
+        let (tau, _) = model.step(r, theta, theta_dot, dt);
+        theta_dot += dt * tau / 2.0;
+        theta += dt * theta_dot;
+        if !(model.kp.is_finite() && model.kv.is_finite()) || model.kv.abs() > 1e6 {
+            diverged = true;
+            break;
+        }
+    }
+    assert!(diverged, "kp {} kv {}", model.kp, model.kv);
 }

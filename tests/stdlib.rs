@@ -46,7 +46,10 @@ fn lead_lag_step_follows_chens_difference_equations() {
         if let Some(&want) = by_hand.get(k) {
             assert_eq!(got, want, "cycle {k}");
         }
-        assert!((got - du).abs() <= 1e-12 * du.abs(), "cycle {k}: {got} vs {du}");
+        assert!(
+            (got - du).abs() <= 1e-12 * du.abs(),
+            "cycle {k}: {got} vs {du}"
+        );
     }
 }
 
@@ -83,11 +86,21 @@ fn rate_limit_turns_a_step_into_a_ramp() {
         let got = feed(&mut h, &[1.0, -0.35]);
         let a = (0.1 * k as f64).min(1.0);
         let b = -(0.1 * k as f64).min(0.35);
-        assert_close(&format!("cycle {k}"), &got, &DVector::from_column_slice(&[a, b]), 1e-12);
+        assert_close(
+            &format!("cycle {k}"),
+            &got,
+            &DVector::from_column_slice(&[a, b]),
+            1e-12,
+        );
     }
     // Small changes pass through unlimited.
     let got = feed(&mut h, &[1.05, -0.3]);
-    assert_close("small step", &got, &DVector::from_column_slice(&[1.05, -0.3]), 1e-12);
+    assert_close(
+        "small step",
+        &got,
+        &DVector::from_column_slice(&[1.05, -0.3]),
+        1e-12,
+    );
 }
 
 #[test]
@@ -124,7 +137,10 @@ fn derivative_is_a_backward_difference_starting_at_zero() {
     for k in 1..10 {
         let got = feed(&mut h, &[x(k)])[0];
         let want = (x(k) - last) / dt;
-        assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "cycle {k}: {got} vs {want}");
+        assert!(
+            (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+            "cycle {k}: {got} vs {want}"
+        );
         last = x(k);
     }
 }
@@ -133,7 +149,12 @@ fn derivative_is_a_backward_difference_starting_at_zero() {
 fn sat_is_a_clamped_ramp() {
     let mut h = tiny(5, 5, "", "sat(zd, 0.5)");
     let got = feed(&mut h, &[0.1, -0.25, 0.5, 3.0, -7.0]);
-    assert_close("sat", &got, &DVector::from_column_slice(&[0.2, -0.5, 1.0, 1.0, -1.0]), 1e-15);
+    assert_close(
+        "sat",
+        &got,
+        &DVector::from_column_slice(&[0.2, -0.5, 1.0, 1.0, -1.0]),
+        1e-15,
+    );
 }
 
 #[test]
@@ -150,8 +171,14 @@ fn ref_model2_satisfies_its_difference_equations_and_settles() {
         let o = feed(&mut h, &[r]);
         let (y, yd, ydd) = (o[0], o[1], o[2]);
         assert!((y - y0 - dt * yd).abs() < 1e-12, "cycle {k}: y rate");
-        assert!((ydd - (yd - yd0) / dt).abs() < 1e-9, "cycle {k}: y acceleration");
-        assert!((a * ydd + b * yd + y - r).abs() < 1e-9, "cycle {k}: model equation");
+        assert!(
+            (ydd - (yd - yd0) / dt).abs() < 1e-9,
+            "cycle {k}: y acceleration"
+        );
+        assert!(
+            (a * ydd + b * yd + y - r).abs() < 1e-9,
+            "cycle {k}: model equation"
+        );
         (y0, yd0) = (y, yd);
         if k == 1499 {
             assert!((y - 1.0).abs() < 1e-3, "settled at {y}");
@@ -171,7 +198,10 @@ fn manipulability_matches_sqrt_det_j_jt() {
             h.step();
             let want = (&j * j.transpose()).determinant().sqrt();
             let got = h.out("tau_act")[0];
-            assert!((got - want).abs() <= 1e-9 * want, "n = {n}: {got} vs {want}");
+            assert!(
+                (got - want).abs() <= 1e-9 * want,
+                "n = {n}: {got} vs {want}"
+            );
         }
         // A Jacobian with two equal columns at n = 6 (rank 5) or a zero row: singular.
         let mut j = DMatrix::from_fn(6, n, |_, _| rng.random_range(-1.0..1.0));

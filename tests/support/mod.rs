@@ -120,7 +120,10 @@ impl Harness {
             jit,
             inputs: vec![0.0; l.input_len as usize],
             state: [l.state_init.clone(), l.state_init.clone()],
-            outputs: [vec![0.0; l.output_len as usize], vec![0.0; l.output_len as usize]],
+            outputs: [
+                vec![0.0; l.output_len as usize],
+                vec![0.0; l.output_len as usize],
+            ],
             cycle: 0,
         }
     }
@@ -206,8 +209,18 @@ impl Harness {
         self.jit.eval(&self.inputs, sj, oj).expect("jit eval");
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         let law = &self.compiled.law.name;
-        assert_eq!(bits(oi), bits(oj), "{law}: interp and JIT outputs differ at cycle {}", self.cycle);
-        assert_eq!(bits(si), bits(sj), "{law}: interp and JIT state differ at cycle {}", self.cycle);
+        assert_eq!(
+            bits(oi),
+            bits(oj),
+            "{law}: interp and JIT outputs differ at cycle {}",
+            self.cycle
+        );
+        assert_eq!(
+            bits(si),
+            bits(sj),
+            "{law}: interp and JIT state differ at cycle {}",
+            self.cycle
+        );
         self.cycle += 1;
     }
 
