@@ -1,1 +1,23 @@
 //! World Modeling: robot models, kinematics and dynamics (TN 1255 §7.2).
+//!
+//! - [`robot`]: the [`Robot`] model, its loaders ([`urdf`], [`dh`]) and errors.
+//! - [`spatial`]: poses, spatial motion/force vectors and inertias.
+//! - [`dynamics`]: [`Dynamics`], which turns one joint sample into [`ModelTerms`]
+//!   (M, b, g, J, J̇q̇, the end-effector pose; optionally Λ, μ, p).
+//! - [`task`]: task-space terms, null-space projectors, avoidance, friction and the
+//!   motor-space mapping.
+//!
+//! Everything is sized when the engine is built; an update does not allocate.
+
+pub mod dh;
+pub mod dynamics;
+mod linalg;
+pub mod robot;
+pub mod spatial;
+pub mod task;
+pub mod urdf;
+
+pub use dynamics::{Chain, Dynamics, ModelError, ModelTerms, TaskTerms};
+pub use robot::{Drive, Frame, Joint, JointKind, Robot, RobotError, BUILTIN_NAMES, MAX_JOINTS};
+pub use spatial::{Force, Inertia, Motion, Pose};
+pub use task::obstacle_force;
