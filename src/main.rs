@@ -17,8 +17,20 @@ struct Cli {
 enum Command {
     /// Check laws for syntax, shape, space and port errors.
     Check(cmd::check::Args),
+    /// Count a law's operations per term, against its budget and target profiles.
+    Ops(cmd::ops::Args),
+    /// List a law's ports with their classes and shapes.
+    Ports(cmd::ports::Args),
+    /// Run a law for some cycles on inputs from a JSON file.
+    Run(cmd::run::Args),
+    /// Print the Cranelift IR (and with --asm the machine code) of a law's kernel.
+    Clif(cmd::clif::Args),
+    /// Time compiling a law and evaluating its kernel (JIT and interpreter).
+    Bench(cmd::bench::Args),
     /// Evaluate a robot model's kinematics and dynamics at a joint state.
     Model(cmd::model::Args),
+    /// Print the catalogue of shipped laws (docs/algorithms.md) as markdown.
+    Catalogue(cmd::catalogue::Args),
 }
 
 fn main() -> ExitCode {
@@ -32,6 +44,12 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Check(args) => cmd::check::run(args),
+        Command::Ops(args) => cmd::ops::run(args),
+        Command::Ports(args) => cmd::ports::run(args),
+        Command::Run(args) => cmd::run::run(args),
+        Command::Clif(args) => cmd::clif::run(args),
+        Command::Bench(args) => cmd::bench::run(args),
         Command::Model(args) => cmd::model::run(args),
+        Command::Catalogue(args) => cmd::catalogue::run(args),
     }
 }
