@@ -96,16 +96,20 @@ impl JobAssignment {
 
     fn apply_operator(&mut self, cmd: &OperatorCommand) -> Result<(), CmdErrorReason> {
         cmd.validate(self.n_joints, self.task_dim)?;
-        let dim = cmd.c_o.dim(self.n_joints, self.task_dim);
-        if dim != self.out.frame.dim() {
-            return Err(CmdErrorReason::DimensionMismatch {
-                expected: self.out.frame.dim(),
-                got: dim,
-            });
+        // In autonomous mode the operator's space and gains are not used, so
+        // they need not fit the frame.
+        if cmd.op_algorithm != OpAlgorithm::Autonomous {
+            let dim = cmd.c_o.dim(self.n_joints, self.task_dim);
+            if dim != self.out.frame.dim() {
+                return Err(CmdErrorReason::DimensionMismatch {
+                    expected: self.out.frame.dim(),
+                    got: dim,
+                });
+            }
+            cmd.load_gains_into(&mut self.op_gains.frame)?;
         }
         self.op_law = LawName::new(&cmd.op_law)?;
         self.op_cz = cmd.c_o;
-        cmd.load_gains_into(&mut self.op_gains.frame)?;
         if self.mode != cmd.op_algorithm {
             self.int_o.fill(0.0);
             self.int_s.fill(0.0);

@@ -36,6 +36,13 @@ pub struct Stamp {
     pub t: f64,
 }
 
+impl Stamp {
+    /// Age of the value at time `now` (same clock as the writer's stamps).
+    pub fn age(&self, now: f64) -> f64 {
+        now - self.t
+    }
+}
+
 /// A buffer handed to a packet had the wrong number of words.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LengthMismatch {

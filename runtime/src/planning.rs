@@ -15,7 +15,11 @@
 //! - **switches algorithm** exactly at the cycle the point carrying a new
 //!   `servo_algorithm` is released ([`StepReport::switched`]), and predicts that
 //!   cycle beforehand ([`Planner::pending_switch`]);
-//! - reports `Ready_nxt_pt` while its queue has room.
+//! - reports `Ready_nxt_pt` while its queue has room, and passes Execution's
+//!   servo errors up ([`Planner::report_execution`]).
+//!
+//! A point pushed while the planner holds its last point starts its segment at
+//! the push time, so the setpoint moves on continuously from the held value.
 //!
 //! The queue is a ring of pre-allocated points: pushing and stepping copy words
 //! and swap buffers, never allocate.
@@ -99,9 +103,11 @@ pub struct Planner {
     offset: f64,
     algorithm: LawName,
     cmd_error: Option<CmdErrorReason>,
+    exec_error: Option<ServoErrorReason>,
     stale: bool,
     last_cycle: u64,
     last_t: f64,
+    stepped: bool,
 }
 
 impl Planner {
@@ -130,9 +136,11 @@ impl Planner {
             offset: 0.0,
             algorithm: cfg.initial_algorithm,
             cmd_error: None,
+            exec_error: None,
             stale: false,
             last_cycle: 0,
             last_t: 0.0,
+            stepped: false,
         })
     }
 
@@ -193,6 +201,11 @@ impl Planner {
             return Err(CmdErrorReason::TimeNotIncreasing);
         }
         self.offset = offset;
+        if !synch && self.len == 0 && self.has_current && self.current.due < t_now {
+            // Holding: the held point is the setpoint until now, so the new
+            // segment starts here rather than jumping part-way along.
+            self.current.due = t_now;
+        }
         let idx = (self.head + self.len) % self.cfg.capacity;
         let slot = self.ring.get_mut(idx).ok_or(CmdErrorReason::QueueFull)?;
         slot.point.copy_from(point)?;
@@ -214,14 +227,17 @@ impl Planner {
     }
 
     /// The next algorithm change in the queue and the cycle it will take effect,
-    /// predicted from the last step's cycle and time and the servo period.
+    /// predicted from the last step's cycle and time and the servo period
+    /// (before the first step, the first step is taken to be cycle 0 at t = 0).
     pub fn pending_switch(&self) -> Option<(u64, LawName)> {
         let mut running = self.algorithm;
         for k in 0..self.len {
             let slot = self.ring.get((self.head + k) % self.cfg.capacity)?;
             if slot.point.algorithm != running {
+                // Released by the first later step whose time reaches `due`.
+                let first = if self.stepped { 1.0 } else { 0.0 };
                 let ahead = ((slot.due - self.last_t) / self.cfg.period - 1e-6).ceil();
-                let cycle = self.last_cycle.saturating_add(ahead.max(0.0) as u64);
+                let cycle = self.last_cycle.saturating_add(ahead.max(first) as u64);
                 return Some((cycle, slot.point.algorithm));
             }
             running = slot.point.algorithm;
@@ -235,6 +251,7 @@ impl Planner {
     pub fn step(&mut self, cycle: u64, t: f64, out: &mut Frame) -> StepReport {
         self.last_cycle = cycle;
         self.last_t = t;
+        self.stepped = true;
         let switched = self.release_due(t);
         if !self.has_current {
             return StepReport {
@@ -290,9 +307,24 @@ impl Planner {
         switched
     }
 
-    /// Stale beats a refused command beats queue state.
+    /// Takes Execution's status for this cycle (§7.1): a `ServoError` there is
+    /// reported by every later step until [`Planner::clear_servo_error`].
+    pub fn report_execution(&mut self, status: Status) {
+        if let Status::ServoError(r) = status {
+            self.exec_error = Some(r);
+        }
+    }
+
+    /// Forgets a servo error reported by Execution (after Primitive has reacted).
+    pub fn clear_servo_error(&mut self) {
+        self.exec_error = None;
+    }
+
+    /// Execution's error beats staleness beats a refused command beats queue state.
     fn status(&self) -> Status {
-        if self.stale {
+        if let Some(r) = self.exec_error {
+            Status::ServoError(r)
+        } else if self.stale {
             Status::ServoError(ServoErrorReason::Stale)
         } else if let Some(r) = self.cmd_error {
             Status::CmdError(r)

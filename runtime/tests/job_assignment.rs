@@ -337,3 +337,24 @@ fn malformed_commands_are_refused_and_the_previous_one_continues() {
     let planning = cycle(&mut ja, &mut p, 9, &mut out);
     assert_eq!(ja.status(planning), Status::ReadyNxtPt);
 }
+
+#[test]
+fn operator_settings_must_fit_the_frame_only_when_used() {
+    let mut ja = ja();
+    // A joint-space operator (7 joints) cannot drive a 6-dimensional frame...
+    let mut op = operator(OpAlgorithm::Teleoperated, Cz::Joint);
+    op.gains = Gains::default();
+    op.s = None;
+    op.sp = None;
+    assert_eq!(
+        ja.set_operator(&op),
+        Err(CmdErrorReason::DimensionMismatch {
+            expected: 6,
+            got: 7
+        })
+    );
+    assert_eq!(ja.mode(), OpAlgorithm::Autonomous, "previous settings stay");
+    // ...but in autonomous mode its space is irrelevant.
+    op.op_algorithm = OpAlgorithm::Autonomous;
+    ja.set_operator(&op).unwrap();
+}

@@ -294,3 +294,55 @@ fn bad_configuration_and_dimensions_are_errors() {
     let r = p.step(0, 0.0, &mut out);
     assert!(!r.has_setpoint);
 }
+
+#[test]
+fn a_point_after_a_hold_starts_its_segment_at_the_push_time() {
+    let mut p = planner(Interpolation::Linear, 4);
+    p.push(&point(0.0, true, [0.0, 0.0], None, "pd"), 0.0)
+        .unwrap();
+    let mut out = Frame::new(2);
+    for k in 0..=20u64 {
+        p.step(k, k as f64 * DT, &mut out);
+    }
+    // Held at 0 until 20 ms; a point due at 30 ms arrives at 20 ms.
+    p.push(&point(0.030, false, [1.0, 2.0], None, "pd"), 0.020)
+        .unwrap();
+    p.step(20, 0.020, &mut out);
+    assert_eq!(out.get(Field::Zd), &[0.0, 0.0], "no jump at the push");
+    p.step(25, 0.025, &mut out);
+    assert!(close(out.get(Field::Zd), &[0.5, 1.0]));
+    assert!(close(out.get(Field::ZdDot), &[100.0, 200.0]));
+}
+
+#[test]
+fn execution_servo_errors_are_passed_up_until_cleared() {
+    let mut p = planner(Interpolation::Linear, 4);
+    p.push(&point(0.0, true, [0.0, 0.0], None, "pd"), 0.0)
+        .unwrap();
+    let mut out = Frame::new(2);
+    p.report_execution(Status::Executing);
+    assert_eq!(p.step(0, 0.0, &mut out).status, Status::ReadyNxtPt);
+    p.report_execution(Status::ServoError(ServoErrorReason::TorqueLimit));
+    for k in 1..4u64 {
+        let s = p.step(k, k as f64 * DT, &mut out).status;
+        assert_eq!(s, Status::ServoError(ServoErrorReason::TorqueLimit));
+    }
+    p.clear_servo_error();
+    assert_eq!(p.step(4, 0.004, &mut out).status, Status::ReadyNxtPt);
+}
+
+#[test]
+fn a_switch_pushed_after_a_step_is_predicted_for_the_next_cycle() {
+    let mut p = planner(Interpolation::Linear, 4);
+    let mut out = Frame::new(2);
+    p.push(&point(0.0, true, [0.0, 0.0], None, "pd"), 0.0)
+        .unwrap();
+    for k in 0..=5u64 {
+        p.step(k, k as f64 * DT, &mut out);
+    }
+    // Synchronised at 5 ms, after cycle 5 ran: due now, so released at cycle 6.
+    p.push(&point(1.0, true, [0.0, 0.0], None, "pid"), 0.005)
+        .unwrap();
+    assert_eq!(p.pending_switch(), Some((6, law("pid"))));
+    assert_eq!(p.step(6, 0.006, &mut out).switched, Some(law("pid")));
+}
