@@ -96,6 +96,9 @@ pub(crate) struct FnEntry<'a> {
     pub recursive: bool,
 }
 
+/// A function name with the parameter types it was checked for.
+pub(crate) type InstanceKey = (String, Vec<Ty>);
+
 /// The checker's state for one run.
 pub(crate) struct Cx<'a> {
     pub map: &'a SourceMap,
@@ -105,7 +108,7 @@ pub(crate) struct Cx<'a> {
     pub used_sizes: BTreeMap<String, usize>,
     pub fns: HashMap<String, FnEntry<'a>>,
     pub instances: Vec<FnInstance>,
-    pub memo: HashMap<(String, Vec<Ty>), Option<(FnInstanceId, Ty)>>,
+    pub memo: HashMap<InstanceKey, Option<(FnInstanceId, Ty)>>,
     pub call_depth: u32,
 }
 
