@@ -571,6 +571,16 @@ impl Frame {
         }
     }
 
+    /// The presence of all fields as bits (bit i = field with index i).
+    pub fn present_bits(&self) -> u16 {
+        self.present
+    }
+
+    /// Sets the presence of all fields from bits (see [`Frame::present_bits`]).
+    pub fn set_present_bits(&mut self, bits: u16) {
+        self.present = bits;
+    }
+
     /// Zeros every word and marks every field absent.
     pub fn clear(&mut self) {
         self.words.fill(0.0);

@@ -319,3 +319,146 @@ fn now(t: f64) -> TimeStamp {
         t_p: t,
     }
 }
+
+/// Primitive points as packet words, so Primitive can run on a thread of its
+/// own and hand points to the servo thread through a [`crate::packet`].
+///
+/// Layout for a frame of `w` words: the frame, its presence bits, synch flag,
+/// t_p, the C_z kind (0 motor … 5 world with T_w, T_e), T_w and T_e (16 words
+/// each), the law name length and its 31 bytes in 8 words of 4 bytes. A
+/// latest-value packet keeps only the newest point: Primitive should write a
+/// point only after the previous one was taken (watch the reader's sequence).
+pub mod wire {
+    use crate::interfaces::{Cz, Field, LawName, Setpoint, TimeStamp, Transform};
+    use crate::status::CmdErrorReason;
+
+    /// Words after the frame.
+    const EXTRA: usize = 1 + 2 + 1 + 32 + 1 + 8;
+
+    /// Words needed to carry a point of frame dimension `dim`.
+    pub fn words(dim: usize) -> usize {
+        crate::interfaces::FrameLayout::new(dim).words() + EXTRA
+    }
+
+    const IDENTITY: Transform = [
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ];
+
+    fn cz_parts(cz: &Cz) -> (f64, Transform, Transform) {
+        match *cz {
+            Cz::Motor => (0.0, IDENTITY, IDENTITY),
+            Cz::Joint => (1.0, IDENTITY, IDENTITY),
+            Cz::World => (2.0, IDENTITY, IDENTITY),
+            Cz::EndEffector => (3.0, IDENTITY, IDENTITY),
+            Cz::EndEffectorTe { te } => (4.0, IDENTITY, te),
+            Cz::WorldTwTe { tw, te } => (5.0, tw, te),
+        }
+    }
+
+    /// Writes `point` into `out` (exactly [`words`] long). Never allocates.
+    pub fn encode(point: &Setpoint, out: &mut [f64]) -> Result<(), CmdErrorReason> {
+        let fw = point.frame.words().len();
+        let dim = point.frame.dim();
+        if out.len() != words(dim) {
+            return Err(CmdErrorReason::DimensionMismatch {
+                expected: out.len(),
+                got: words(dim),
+            });
+        }
+        let (frame, rest) = out.split_at_mut(fw);
+        frame.copy_from_slice(point.frame.words());
+        let (kind, tw, te) = cz_parts(&point.cz);
+        let name = point.algorithm.as_str().as_bytes();
+        let head = [
+            f64::from(point.frame.present_bits()),
+            f64::from(u8::from(point.time_stamp.synch_flag)),
+            point.time_stamp.t_p,
+            kind,
+        ];
+        let transforms = tw.into_iter().chain(te).flatten();
+        let mut chunk = [0u8; 32];
+        chunk[..name.len().min(31)].copy_from_slice(&name[..name.len().min(31)]);
+        let name_words = chunk
+            .chunks_exact(4)
+            .map(|c| f64::from(u32::from_le_bytes([c[0], c[1], c[2], c[3]])));
+        let tail = std::iter::once(name.len() as f64).chain(name_words);
+        for (o, v) in rest
+            .iter_mut()
+            .zip(head.into_iter().chain(transforms).chain(tail))
+        {
+            *o = v;
+        }
+        Ok(())
+    }
+
+    /// Reads a point written by [`encode`] into `point`, checking what a
+    /// corrupted or foreign buffer could get wrong. Never allocates.
+    pub fn decode(words_in: &[f64], point: &mut Setpoint) -> Result<(), CmdErrorReason> {
+        let fw = point.frame.words().len();
+        if words_in.len() != words(point.frame.dim()) {
+            return Err(CmdErrorReason::DimensionMismatch {
+                expected: words(point.frame.dim()),
+                got: words_in.len(),
+            });
+        }
+        let (frame, rest) = words_in.split_at(fw);
+        let word = |i: usize| rest.get(i).copied().unwrap_or(f64::NAN);
+        let mut t = [[[0.0; 4]; 4]; 2];
+        for (k, v) in t.iter_mut().flatten().flatten().enumerate() {
+            *v = word(4 + k);
+        }
+        let [tw, te] = t;
+        let cz = match word(3) {
+            0.0 => Cz::Motor,
+            1.0 => Cz::Joint,
+            2.0 => Cz::World,
+            3.0 => Cz::EndEffector,
+            4.0 => Cz::EndEffectorTe { te },
+            5.0 => Cz::WorldTwTe { tw, te },
+            _ => return Err(CmdErrorReason::CorruptPoint),
+        };
+        cz.validate()?;
+        let mut bytes = [0u8; 32];
+        for (c, k) in bytes.chunks_exact_mut(4).zip(37..45) {
+            let w = word(k);
+            if !(0.0..=f64::from(u32::MAX)).contains(&w) || w.fract() != 0.0 {
+                return Err(CmdErrorReason::BadAlgorithmName);
+            }
+            c.copy_from_slice(&(w as u32).to_le_bytes());
+        }
+        let len = word(36);
+        if !(1.0..=31.0).contains(&len) || len.fract() != 0.0 {
+            return Err(CmdErrorReason::BadAlgorithmName);
+        }
+        let name = std::str::from_utf8(bytes.get(..len as usize).unwrap_or(&[]))
+            .map_err(|_| CmdErrorReason::BadAlgorithmName)?;
+        let algorithm = LawName::new(name)?;
+        let bits = word(0);
+        if !(0.0..=f64::from(u16::MAX)).contains(&bits) || bits.fract() != 0.0 {
+            return Err(CmdErrorReason::CorruptPoint);
+        }
+        let layout = point.frame.layout();
+        for field in Field::ALL {
+            let v = frame.get(layout.range(field)).unwrap_or(&[]);
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(CmdErrorReason::NonFinite { field });
+            }
+        }
+        let t_p = word(2);
+        if !t_p.is_finite() {
+            return Err(CmdErrorReason::NonFiniteTime);
+        }
+        point.frame.words_mut().copy_from_slice(frame);
+        point.frame.set_present_bits(bits as u16);
+        point.cz = cz;
+        point.algorithm = algorithm;
+        point.time_stamp = TimeStamp {
+            synch_flag: word(1) != 0.0,
+            t_p,
+        };
+        Ok(())
+    }
+}

@@ -99,6 +99,12 @@ pub enum CmdErrorReason {
     NoOperatorData,
     /// The mode needs a Primitive command and none has arrived.
     NoPrimitiveCommand,
+    /// A new law failed to compile, to bind to the servo level's ports, or to
+    /// pass admission; the running law goes on.
+    LawRejected,
+    /// A point read from packet words is not one
+    /// [`crate::job_assignment::wire::encode`] wrote.
+    CorruptPoint,
 }
 
 impl fmt::Display for CmdErrorReason {
@@ -129,6 +135,8 @@ impl fmt::Display for CmdErrorReason {
             CoordinateMismatch => f.write_str("operator and Primitive coordinates differ"),
             NoOperatorData => f.write_str("no valid operator device data"),
             NoPrimitiveCommand => f.write_str("no Primitive command yet"),
+            CorruptPoint => f.write_str("point words are corrupt"),
+            LawRejected => f.write_str("new law rejected (compile, bind or admission)"),
         }
     }
 }
@@ -147,6 +155,8 @@ pub enum ServoErrorReason {
     KernelFault,
     /// A cycle overran its period.
     Overrun,
+    /// Feedback from sensory processing stopped arriving.
+    StaleFeedback,
 }
 
 impl fmt::Display for ServoErrorReason {
@@ -157,6 +167,7 @@ impl fmt::Display for ServoErrorReason {
             ServoErrorReason::TorqueLimit => "torque limit exceeded",
             ServoErrorReason::KernelFault => "kernel fault",
             ServoErrorReason::Overrun => "cycle overrun",
+            ServoErrorReason::StaleFeedback => "feedback stopped arriving (stale sensors)",
         })
     }
 }

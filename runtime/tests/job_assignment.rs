@@ -358,3 +358,74 @@ fn operator_settings_must_fit_the_frame_only_when_used() {
     op.op_algorithm = OpAlgorithm::Autonomous;
     ja.set_operator(&op).unwrap();
 }
+
+#[test]
+fn points_cross_threads_through_a_packet_unchanged() {
+    use servolaw_runtime::interfaces::Setpoint;
+    use servolaw_runtime::job_assignment::wire;
+    use servolaw_runtime::packet::Packet;
+    let tw = [
+        [0.0, -1.0, 0.0, 0.5],
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.2],
+        [0.0, 0.0, 0.0, 1.0],
+    ];
+    let te = [
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.1],
+        [0.0, 0.0, 0.0, 1.0],
+    ];
+    let mut c = cmd(
+        Cz::WorldTwTe { tw, te },
+        0.25,
+        Attractor {
+            zd: Some(vec![0.1, 0.2, 0.3, 0.4, 0.5, 0.6]),
+            ..Attractor::default()
+        },
+    );
+    c.servo_algorithm = "operational_space_é".into();
+    let mut sent = Setpoint::new(6, law("pd"));
+    c.load_into(7, 6, &mut sent).unwrap();
+    let n = wire::words(6);
+    let (mut w, r) = Packet::channel(&vec![0.0; n], 0.0);
+    let mut buf = vec![0.0; n];
+    wire::encode(&sent, &mut buf).unwrap();
+    let handle = std::thread::spawn(move || {
+        w.write(&buf, 0.0).unwrap();
+    });
+    handle.join().unwrap();
+    let mut got = vec![0.0; n];
+    assert_eq!(r.read_into(&mut got).unwrap().seq, 1);
+    let mut received = Setpoint::new(6, law("pd"));
+    wire::decode(&got, &mut received).unwrap();
+    assert_eq!(received, sent);
+    assert_eq!(received.algorithm.as_str(), "operational_space_é");
+    // The JA takes it like a submitted command.
+    let mut ja = ja();
+    ja.submit_setpoint(&received).unwrap();
+    let out = ja.step(0.0, DT, None).unwrap().unwrap();
+    assert_eq!(out.frame.get(Field::Zd), &[0.1, 0.2, 0.3, 0.4, 0.5, 0.6]);
+    // Corrupt words are refused and leave the target as it was.
+    let fw = sent.frame.words().len();
+    let mut bad = got.clone();
+    bad[fw + 3] = 9.0;
+    assert_eq!(
+        wire::decode(&bad, &mut received),
+        Err(CmdErrorReason::CorruptPoint)
+    );
+    let mut bad = got.clone();
+    bad[0] = f64::NAN;
+    assert_eq!(
+        wire::decode(&bad, &mut received),
+        Err(CmdErrorReason::NonFinite { field: Field::Zd })
+    );
+    let mut bad = got.clone();
+    bad[fw + 36] = 40.0;
+    assert_eq!(
+        wire::decode(&bad, &mut received),
+        Err(CmdErrorReason::BadAlgorithmName)
+    );
+    assert_eq!(received, sent);
+    assert!(wire::decode(&got[1..], &mut received).is_err());
+}

@@ -1,12 +1,13 @@
 //! The cycle path allocates nothing after start-up: Job Assignment (every
-//! mode), Planning, packet write and read, and the flight recorder, counted by
+//! mode), the point wire format, Planning, packet write and read, and the
+//! flight recorder, counted by
 //! a global allocator that counts only on the test's own thread.
 
 use servolaw_runtime::interfaces::{
     Attractor, Cz, Frame, Gains, LawName, OpAlgorithm, OperatorCommand, OperatorData,
-    PrimitiveCommand, Source, TimeStamp,
+    PrimitiveCommand, Setpoint, Source, TimeStamp,
 };
-use servolaw_runtime::job_assignment::JobAssignment;
+use servolaw_runtime::job_assignment::{wire, JobAssignment};
 use servolaw_runtime::packet::Packet;
 use servolaw_runtime::planning::{Interpolation, Planner, PlannerConfig};
 use servolaw_runtime::recorder::Recorder;
@@ -131,6 +132,8 @@ fn cycle_path_does_not_alloc_after_start_up() {
             op_law: "teleop".into(),
         })
         .collect();
+    let mut wire_words = vec![0.0; wire::words(N)];
+    let mut decoded = Setpoint::new(N, pd);
     let mut pushed = 0u64;
     let mut released = 0u64;
     let n = allocations(|| {
@@ -153,7 +156,10 @@ fn cycle_path_does_not_alloc_after_start_up() {
             }
             op.z_o_dot.iter_mut().for_each(|v| *v = 0.1 * t);
             if let Some(point) = ja.step(t, DT, Some(&op)).unwrap() {
-                planner.push(point, t).unwrap();
+                // Through the packet wire format and back, as across threads.
+                wire::encode(point, &mut wire_words).unwrap();
+                wire::decode(&wire_words, &mut decoded).unwrap();
+                planner.push(&decoded, t).unwrap();
                 pushed += 1;
             }
             let _ = planner.pending_switch();
