@@ -109,11 +109,25 @@ pub enum Inst {
     Const(f64),
     BoolConst(bool),
     /// Reads word `offset` of the input or state buffer.
-    Load { buf: Buffer, offset: u32 },
-    Unary { op: UnaryOp, arg: Value },
-    Binary { op: BinaryOp, lhs: Value, rhs: Value },
+    Load {
+        buf: Buffer,
+        offset: u32,
+    },
+    Unary {
+        op: UnaryOp,
+        arg: Value,
+    },
+    Binary {
+        op: BinaryOp,
+        lhs: Value,
+        rhs: Value,
+    },
     /// Compares two `F64`s, giving a `Bool`.
-    Cmp { op: CmpOp, lhs: Value, rhs: Value },
+    Cmp {
+        op: CmpOp,
+        lhs: Value,
+        rhs: Value,
+    },
     /// `if cond { then } else { otherwise }` on `F64` operands (cond is `Bool`).
     Select {
         cond: Value,
@@ -122,7 +136,11 @@ pub enum Inst {
     },
     /// Writes an `F64` to word `offset` of the state or output buffer. Defines no
     /// usable value.
-    Store { buf: Buffer, offset: u32, value: Value },
+    Store {
+        buf: Buffer,
+        offset: u32,
+        value: Value,
+    },
 }
 
 impl Inst {
@@ -238,5 +256,88 @@ pub struct Program {
 impl Program {
     pub fn ty(&self, v: Value) -> IrType {
         self.insts[v.0 as usize].ty().unwrap_or(IrType::F64)
+    }
+}
+
+/// A readable listing: the layout, then one instruction per line, with a comment line
+/// wherever the attributed source term changes. Snapshots of it pin down what lowering
+/// and the passes produce.
+impl std::fmt::Display for Program {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "program {} ({} Hz)", self.name, self.rate_hz)?;
+        let slots = |f: &mut std::fmt::Formatter<'_>, what: &str, s: &[Slot]| {
+            let list: Vec<String> = s
+                .iter()
+                .map(|s| format!("{}@{}:{}", s.name, s.offset, s.shape))
+                .collect();
+            writeln!(f, "  {what}: {}", list.join(" "))
+        };
+        slots(f, "inputs", &self.layout.inputs)?;
+        slots(f, "state", &self.layout.state)?;
+        slots(f, "outputs", &self.layout.outputs)?;
+        let mut term = u32::MAX;
+        for (i, inst) in self.insts.iter().enumerate() {
+            let t = self.term_of.get(i).copied().unwrap_or(0);
+            if t != term {
+                term = t;
+                if let Some(t) = self.terms.get(t as usize) {
+                    writeln!(f, "  ; {} ({}:{})", t.label, t.line, t.col)?;
+                }
+            }
+            writeln!(f, "  {}", InstDisplay(i, inst))?;
+        }
+        Ok(())
+    }
+}
+
+struct InstDisplay<'a>(usize, &'a Inst);
+
+impl std::fmt::Display for InstDisplay<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let buf = |b: &Buffer| match b {
+            Buffer::Input => "input",
+            Buffer::State => "state",
+            Buffer::Output => "output",
+        };
+        let lower = |s: String| s.to_lowercase();
+        let i = self.0;
+        match self.1 {
+            Inst::Const(x) => write!(f, "v{i} = const {x:?}"),
+            Inst::BoolConst(b) => write!(f, "v{i} = const {b}"),
+            Inst::Load { buf: b, offset } => write!(f, "v{i} = load {}[{offset}]", buf(b)),
+            Inst::Unary { op, arg } => write!(f, "v{i} = {} v{}", lower(format!("{op:?}")), arg.0),
+            Inst::Binary { op, lhs, rhs } => {
+                write!(
+                    f,
+                    "v{i} = {} v{}, v{}",
+                    lower(format!("{op:?}")),
+                    lhs.0,
+                    rhs.0
+                )
+            }
+            Inst::Cmp { op, lhs, rhs } => {
+                write!(
+                    f,
+                    "v{i} = cmp.{} v{}, v{}",
+                    lower(format!("{op:?}")),
+                    lhs.0,
+                    rhs.0
+                )
+            }
+            Inst::Select {
+                cond,
+                then,
+                otherwise,
+            } => write!(
+                f,
+                "v{i} = select v{}, v{}, v{}",
+                cond.0, then.0, otherwise.0
+            ),
+            Inst::Store {
+                buf: b,
+                offset,
+                value,
+            } => write!(f, "store {}[{offset}], v{}", buf(b), value.0),
+        }
     }
 }
