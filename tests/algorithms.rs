@@ -622,3 +622,152 @@ fn mrac_with_the_printed_sign_diverges() {
     }
     assert!(diverged, "kp {} kv {}", model.kp, model.kv);
 }
+
+/// `servolaw ARGS…` run from the repository root: (exit code, stdout).
+fn servolaw(args: &[&str]) -> (i32, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_servolaw"))
+        .args(args)
+        .current_dir(support::root())
+        .output()
+        .expect("servolaw runs");
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let code = out.status.code().unwrap_or(-1);
+    assert!(
+        code != 2 || stderr.is_empty(),
+        "servolaw {args:?}: {stderr}"
+    );
+    (code, String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// The `terms` rows of `servolaw ops --format json` as (label, mul, add).
+fn ops_rows(json: &serde_json::Value) -> Vec<(String, u64, u64)> {
+    json["terms"]
+        .as_array()
+        .expect("terms")
+        .iter()
+        .map(|t| {
+            let n = |k: &str| t[k].as_u64().expect("count");
+            (
+                t["label"].as_str().unwrap_or("").to_string(),
+                n("mul"),
+                n("add"),
+            )
+        })
+        .collect()
+}
+
+fn ops_json(law: &str, dof: &str) -> serde_json::Value {
+    let file = format!("algorithms/{law}.law");
+    let args = [
+        "ops", &file, "--dof", dof, "--format", "json", "--target", "mc68020",
+    ];
+    let (code, out) = servolaw(&args);
+    assert_eq!(code, 0, "servolaw {args:?}");
+    serde_json::from_str(&out).expect("JSON report")
+}
+
+/// The rows of the note's page-30 table (TN 1255 §8.3), 6 DOF, that are one `let` each.
+const PAGE_30: &[(&str, u64, u64)] = &[
+    ("K_vf ẋ", 6, 0),
+    ("f_d + K_pf (f_d − f_x)", 6, 12),
+    ("K_p(x_d − x) + K_v(ẋ_d − ẋ) + ẍ_d", 12, 24),
+    ("matrix mult. by S and S′", 54, 36),
+    ("vector additions inside { }", 0, 12),
+];
+
+#[test]
+fn operational_space_reproduces_the_notes_op_table_at_6_dof() {
+    let j = ops_json("operational_space", "6");
+    let (mul, add) = (j["total"]["mul"].as_u64(), j["total"]["add"].as_u64());
+    assert!(
+        mul <= Some(150) && add <= Some(156),
+        "total {mul:?} mul, {add:?} add"
+    );
+    let rows = ops_rows(&j);
+    for want in PAGE_30 {
+        assert!(
+            rows.iter().any(|r| (r.0.as_str(), r.1, r.2) == *want),
+            "row {want:?} in {rows:?}"
+        );
+    }
+    // Λ(θ) and Jᵀ(θ) products: 36 mul, 30 add each; the remaining additions: 12.
+    let products = rows.iter().filter(|r| (r.1, r.2) == (36, 30)).count();
+    assert_eq!(products, 2, "{rows:?}");
+    let rest: u64 = rows
+        .iter()
+        .filter(|r| r.1 == 0 && !r.0.contains("inside"))
+        .map(|r| r.2)
+        .sum();
+    assert_eq!(rest, 12, "{rows:?}");
+    // 150·60 + 156·20 cycles at 20 MHz = 0.606 ms; the note prints 11880 cycles, 0.59 ms.
+    let t = j["targets"][0]["seconds"].as_f64().expect("seconds");
+    assert!((t - 0.59e-3).abs() < 0.03e-3, "{t} s on the MC68020");
+}
+
+#[test]
+fn operational_space_redundant_reproduces_the_notes_op_table_at_7_dof() {
+    let j = ops_json("operational_space_redundant", "7");
+    let total = (
+        j["total"]["mul"].as_u64().unwrap_or(0),
+        j["total"]["add"].as_u64().unwrap_or(0),
+    );
+    assert!(total.0 <= 218 && total.1 <= 218, "total {total:?}");
+    let want: &[(&str, u64, u64)] = &[
+        ("K_vf ẋ", 6, 0),
+        ("f_d + K_pf (f_d − f_x)", 6, 12),
+        ("K_p(x_d − x) + K_v(ẋ_d − ẋ) + ẍ_d", 12, 24),
+        ("K_vq ẋ", 6, 0),
+        ("matrix mult. by S and S′", 54, 36),
+        ("vector additions inside { }", 0, 18),
+        ("matrix mult. by Λ_r", 36, 30),
+        ("K_vq A_r θ̇", 56, 42),
+        ("matrix mult. by J_rᵀ", 42, 35),
+        ("remaining vector additions", 0, 21),
+    ];
+    let rows = ops_rows(&j);
+    let got: Vec<(&str, u64, u64)> = rows.iter().map(|r| (r.0.as_str(), r.1, r.2)).collect();
+    assert_eq!(got, want);
+}
+
+#[test]
+fn every_law_checks_clean_at_6_and_7_dof() {
+    for law in support::law_names() {
+        for dof in ["6", "7"] {
+            let file = format!("algorithms/{law}.law");
+            let (code, _) = servolaw(&["check", &file, "--dof", dof]);
+            assert_eq!(code, 0, "servolaw check {file} --dof {dof}");
+        }
+    }
+}
+
+#[test]
+fn the_catalogue_is_current() {
+    let (code, text) = servolaw(&["catalogue"]);
+    assert_eq!(code, 0, "servolaw catalogue");
+    let file = std::fs::read_to_string(support::root().join("docs/algorithms.md"))
+        .expect("docs/algorithms.md");
+    assert!(
+        file == text,
+        "docs/algorithms.md is out of date: run `servolaw catalogue > docs/algorithms.md`"
+    );
+    for law in support::law_names() {
+        assert!(
+            text.contains(&format!("`algorithms/{law}.law`")),
+            "{law} is in the catalogue"
+        );
+    }
+    let (code, _) = servolaw(&["catalogue", "--check", "docs/algorithms.md"]);
+    assert_eq!(code, 0);
+}
+
+#[test]
+fn catalogue_check_fails_on_a_stale_file() {
+    let path = std::env::temp_dir().join(format!(
+        "servolaw-stale-catalogue-{}.md",
+        std::process::id()
+    ));
+    std::fs::write(&path, "# Catalogue of servo laws\n\nstale\n").expect("temp file");
+    let (code, _) = servolaw(&["catalogue", "--check", path.to_str().expect("utf-8 path")]);
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(code, 1);
+}
