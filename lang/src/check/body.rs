@@ -224,6 +224,16 @@ impl Cx<'_> {
             var.assigned = Some(target.span);
         }
         let value = self.fit(v?, &ty?, &format!("`{}`", target.name), decl_span)?;
+        if matches!(
+            kind,
+            VarKind::Port(_, PortClass::State) | VarKind::FnState(_)
+        ) {
+            // A state declared without a space takes the space of what it is updated
+            // with, so later reads (and a function's result) keep that space.
+            if let Some(var) = sc.get_mut(&target.name) {
+                var.ty = Some(value.ty.clone());
+            }
+        }
         Some(match kind {
             VarKind::Port(port, PortClass::Out) => TStmt::AssignOut { port, value, span },
             VarKind::Port(port, _) => TStmt::AssignState { port, value, span },
