@@ -4,6 +4,7 @@
 //! The compiler only accepts checked laws, so it never reports user errors except
 //! budget overruns, which are a property of the lowered code.
 
+pub mod branches;
 pub mod budget;
 pub mod counts;
 pub mod error;

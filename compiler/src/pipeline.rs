@@ -2,6 +2,7 @@
 //! budget. This is what the command-line program, the runtime's hot swap and the tests
 //! call; backends are built from [`Compiled::program`].
 
+use crate::branches::{branches, BranchCost};
 use crate::budget::{check_budget, BudgetOutcome};
 use crate::counts::{count, Report};
 use crate::ir::Program;
@@ -23,6 +24,8 @@ pub struct Compiled {
     /// Op counts of `program`, in total and per source term.
     pub report: Report,
     pub budget: Option<BudgetOutcome>,
+    /// The cost of each branch of every `if` (both run every cycle).
+    pub branches: Vec<BranchCost>,
     pub interface: InterfaceWords,
     /// Warnings from the checker (unused ports …).
     pub warnings: Vec<Diagnostic>,
@@ -62,8 +65,10 @@ pub fn compile(sources: &Sources, options: &Options) -> Result<Compiled, Vec<Dia
         }
         return Err(diags);
     };
-    let program = crate::passes::optimize(crate::lower::lower(&law, &sources.map));
+    let (lowered, conditionals) = crate::lower::lower_with_conditionals(&law, &sources.map);
+    let program = crate::passes::optimize(lowered);
     let report = count(&program);
+    let branches = branches(&program, &conditionals, &sources.map);
     let budget = match &law.budget {
         Some(b) => match check_budget(&report, b, law.rate_hz) {
             Ok(outcome) => Some(outcome),
@@ -81,6 +86,7 @@ pub fn compile(sources: &Sources, options: &Options) -> Result<Compiled, Vec<Dia
         program,
         report,
         budget,
+        branches,
         interface,
         warnings: diagnostics,
     })

@@ -82,6 +82,7 @@ pub fn json(c: &Compiled, targets: &[&Target]) -> serde_json::Value {
         "total": c.report.total,
         "terms": rows(&c.report.terms),
         "budget": c.budget,
+        "conditionals": c.branches,
         "targets": target_times(c, targets),
         "interface_words": c.interface,
     })
@@ -137,6 +138,19 @@ pub fn text(c: &Compiled, targets: &[&Target]) -> String {
         );
     }
     put(&mut s, "TOTAL", "", &c.report.total);
+    for b in &c.branches {
+        let _ = writeln!(
+            s,
+            "\nif at {}:{} `{}`: then {}; else {}; {} selects — both arms run every cycle (worst case: {})",
+            b.line,
+            b.col,
+            clip(&b.text, 40),
+            crate::budget::describe(&b.then),
+            crate::budget::describe(&b.otherwise),
+            b.selects,
+            crate::budget::describe(&b.worst_case)
+        );
+    }
     if let Some(b) = &c.budget {
         let _ = writeln!(s, "\nbudget {}: uses {} (ok)", b.declared, b.used);
     }

@@ -103,3 +103,23 @@ fn state_integrates_and_prev_delays() {
         vec![0.01, 0.01 + 0.02 + 1.0, 0.01 + 0.02 + 0.03 + 2.0]
     );
 }
+
+#[test]
+fn each_branch_of_an_if_is_costed_and_both_run() {
+    let c = compile_text(
+        "law b { space joint; rate 1 kHz;
+           in zd : vec[n]; feedback z : vec[n]; gain Kp, Kv : diag[n]; out tau_act : vec[n];
+           let e = zd - z;
+           tau_act = if norm(e) > 1 then Kp * e else Kv * (e .* zd); }",
+        3,
+    );
+    assert_eq!(c.branches.len(), 1);
+    let b = &c.branches[0];
+    // `e` is shared by both arms, so it belongs to neither: then = Kp·e (3 mul),
+    // else = e.*zd and Kv·(…) (6 mul), one select per joint.
+    assert_eq!((b.then.mul, b.otherwise.mul, b.selects), (3, 6, 3));
+    assert_eq!(b.worst_case.mul, 9);
+    // The cycle total has both arms, the norm (3 mul, 2 add, 1 sqrt) and e (3 sub).
+    assert_eq!((c.report.total.mul, c.report.total.add), (12, 5));
+    assert_eq!((c.report.total.select, c.report.total.sqrt), (3, 1));
+}

@@ -149,6 +149,9 @@ impl Lowerer<'_> {
         let x = self.expr(a);
         let y = self.expr(b);
         let (rows, cols) = (e.ty.shape.rows(), e.ty.shape.cols());
+        if e.ty.elem == Elem::Real {
+            self.conditionals.push(e.span);
+        }
         let mut out = Vec::with_capacity(rows * cols);
         for r in 0..rows {
             for col in 0..cols {
@@ -168,11 +171,12 @@ impl Lowerer<'_> {
                     let f = self.bin(BinaryOp::And, nc, yv);
                     self.bin(BinaryOp::Or, t, f)
                 } else {
-                    self.emit(Inst::Select {
+                    let select = Inst::Select {
                         cond: cv,
                         then: xv,
                         otherwise: yv,
-                    })
+                    };
+                    self.emit_at(select, e.span)
                 };
                 out.push(E::V(v));
             }

@@ -26,10 +26,18 @@ use servolaw_lang::types::{Elem, Shape};
 
 /// Lowers a checked law to unoptimised IR; run [`crate::passes::optimize`] on the result.
 pub fn lower(law: &CheckedLaw, map: &SourceMap) -> Program {
+    lower_with_conditionals(law, map).0
+}
+
+/// Like [`lower`], also returning the span of every real-valued `if`: the selects an
+/// `if` becomes carry its span in [`Program::spans`], so the cost of each branch can be
+/// found again in the optimised program ([`crate::counts::branches`]).
+pub fn lower_with_conditionals(law: &CheckedLaw, map: &SourceMap) -> (Program, Vec<Span>) {
     let mut l = Lowerer::new(law, map);
     l.layout_ports();
     l.body(&law.body);
-    l.finish()
+    let conditionals = std::mem::take(&mut l.conditionals);
+    (l.finish(), conditionals)
 }
 
 /// The buffer positions `(row, col)` of a shape's stored words, in storage order.
@@ -83,6 +91,8 @@ pub(crate) struct Lowerer<'a> {
     /// State words to store at the end of the cycle: (offset, shape, final value).
     deferred: Vec<(u32, Shape, Arr)>,
     named: Vec<Named>,
+    /// Spans of the real-valued `if`s lowered so far.
+    conditionals: Vec<Span>,
 }
 
 impl<'a> Lowerer<'a> {
@@ -101,6 +111,7 @@ impl<'a> Lowerer<'a> {
             frames: vec![Frame::default()],
             deferred: Vec::new(),
             named: Vec::new(),
+            conditionals: Vec::new(),
         };
         l.begin_term(law.name.clone(), law.span);
         l
@@ -183,6 +194,11 @@ impl<'a> Lowerer<'a> {
 
     pub(crate) fn emit(&mut self, inst: Inst) -> Value {
         let span = self.terms[self.cur_term as usize].span;
+        self.emit_at(inst, span)
+    }
+
+    /// Emits with an explicit span in the side table (still attributed to the current term).
+    pub(crate) fn emit_at(&mut self, inst: Inst, span: Span) -> Value {
         self.insts.push(inst);
         self.spans.push(span);
         self.term_of.push(self.cur_term);
