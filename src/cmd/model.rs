@@ -1,13 +1,212 @@
 //! `servolaw model ROBOT [--ee FRAME] --q V,... [--qd ...] [--qdd ...] [--tau ...] [--format text|json]`
+//!
+//! Evaluates a robot model at one joint state and prints M, g, b, τ, J, J̇q̇ and the
+//! end-effector pose (and q̈ by forward dynamics when `--tau` is given), with the JSON
+//! keys of the dynamics fixtures. Exit codes: 0 success, 1 a bad robot file, 2 usage.
 
+use serde_json::{json, Value};
+use servolaw_runtime::world_model::{Dynamics, Robot, RobotError, BUILTIN_NAMES};
 use std::process::ExitCode;
+
+/// Output format.
+#[derive(Clone, Copy, Debug, Default, clap::ValueEnum)]
+pub enum Format {
+    /// A readable table.
+    #[default]
+    Text,
+    /// JSON with the fixtures' keys.
+    Json,
+}
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// A built-in robot (`panda`, `puma560`) or a URDF / DH JSON file.
+    /// A built-in robot (`panda`, `puma560`, `puma560_urdf`) or a URDF / DH JSON file.
     pub robot: String,
+    /// End-effector frame (a link name); default the chain's last link.
+    #[arg(long)]
+    pub ee: Option<String>,
+    /// Joint positions, comma-separated.
+    #[arg(long, allow_hyphen_values = true)]
+    pub q: String,
+    /// Joint velocities (default zeros).
+    #[arg(long, allow_hyphen_values = true)]
+    pub qd: Option<String>,
+    /// Joint accelerations for inverse dynamics (default zeros).
+    #[arg(long, allow_hyphen_values = true)]
+    pub qdd: Option<String>,
+    /// Joint torques for forward dynamics (adds `qdd_fd`).
+    #[arg(long, allow_hyphen_values = true)]
+    pub tau: Option<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
 }
 
-pub fn run(_args: Args) -> ExitCode {
-    ExitCode::from(2)
+/// A usage error (exit 2) or a bad robot file (exit 1).
+enum Failure {
+    Usage(String),
+    Robot(RobotError),
+}
+
+pub fn run(args: Args) -> ExitCode {
+    match evaluate(&args) {
+        Ok(out) => {
+            println!("{out}");
+            ExitCode::SUCCESS
+        }
+        Err(Failure::Usage(msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Robot(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// Parses a comma-separated vector of `n` finite numbers named `what`.
+fn parse_vec(what: &str, text: Option<&str>, n: usize) -> Result<Vec<f64>, Failure> {
+    let Some(text) = text else {
+        return Ok(vec![0.0; n]);
+    };
+    let mut out = Vec::with_capacity(n);
+    for (i, part) in text.split(',').enumerate() {
+        let v: f64 = part.trim().parse().map_err(|_| {
+            Failure::Usage(format!(
+                "--{what}: entry {} \"{}\" is not a number",
+                i + 1,
+                part.trim()
+            ))
+        })?;
+        if !v.is_finite() {
+            return Err(Failure::Usage(format!(
+                "--{what}: entry {} is not finite",
+                i + 1
+            )));
+        }
+        out.push(v);
+    }
+    if out.len() != n {
+        return Err(Failure::Usage(format!(
+            "--{what} has {} values; the robot has {n} joints",
+            out.len()
+        )));
+    }
+    Ok(out)
+}
+
+fn load(spec: &str) -> Result<Robot, Failure> {
+    if let Some(r) = Robot::builtin(spec) {
+        return Ok(r);
+    }
+    let path = std::path::Path::new(spec);
+    if !path.exists() {
+        return Err(Failure::Usage(format!(
+            "unknown robot \"{spec}\": not a built-in ({}) and no such file",
+            BUILTIN_NAMES.join(", ")
+        )));
+    }
+    Robot::load(path).map_err(Failure::Robot)
+}
+
+fn rows(r: usize, c: usize, f: impl Fn(usize, usize) -> f64) -> Value {
+    Value::from(
+        (0..r)
+            .map(|i| (0..c).map(|j| f(i, j)).collect::<Vec<f64>>())
+            .collect::<Vec<_>>(),
+    )
+}
+
+fn evaluate(args: &Args) -> Result<String, Failure> {
+    let mut robot = load(&args.robot)?;
+    if let Some(ee) = &args.ee {
+        robot
+            .set_ee(ee)
+            .map_err(|e| Failure::Usage(format!("--ee: frame \"{ee}\" {}", e.reason)))?;
+    }
+    let n = robot.n();
+    let q = parse_vec("q", Some(&args.q), n)?;
+    let qd = parse_vec("qd", args.qd.as_deref(), n)?;
+    let qdd = parse_vec("qdd", args.qdd.as_deref(), n)?;
+    let tau_in = args
+        .tau
+        .as_deref()
+        .map(|t| parse_vec("tau", Some(t), n))
+        .transpose()?;
+    let mut dynamics = Dynamics::new(&robot);
+    let usage = |e: servolaw_runtime::world_model::ModelError| Failure::Usage(e.to_string());
+    let t = dynamics.update(&q, &qd).map_err(usage)?.clone();
+    let mut tau = vec![0.0; n];
+    dynamics
+        .inverse_dynamics(&q, &qd, &qdd, &mut tau)
+        .map_err(usage)?;
+    let mut out = json!({
+        "robot": robot.name,
+        "joint_names": robot.joint_names(),
+        "ee_frame": robot.ee_frame().name,
+        "q": q, "qd": qd, "qdd": qdd,
+        "M": rows(n, n, |i, j| t.m[(i, j)]),
+        "g": t.g.as_slice(),
+        "b": t.b.as_slice(),
+        "tau": tau,
+        "J": rows(6, n, |i, j| t.j[(i, j)]),
+        "dJdt_qd": t.djdt_qd.as_slice(),
+        "T_ee": rows(4, 4, |i, j| t.t_ee[(i, j)]),
+        "warnings": robot.warnings,
+    });
+    if let Some(tau_fd) = tau_in {
+        dynamics.update(&q, &qd).map_err(usage)?;
+        let mut qdd_fd = vec![0.0; n];
+        dynamics
+            .forward_dynamics(&tau_fd, &mut qdd_fd)
+            .map_err(usage)?;
+        out["qdd_fd"] = json!(qdd_fd);
+    }
+    Ok(match args.format {
+        Format::Json => serde_json::to_string_pretty(&out).unwrap_or_default(),
+        Format::Text => text(&out),
+    })
+}
+
+/// The JSON object as aligned tables, one block per quantity.
+fn text(v: &Value) -> String {
+    let mut s = String::new();
+    let get = |k: &str| v.get(k).cloned().unwrap_or(Value::Null);
+    s += &format!("robot {}  end effector {}\n", get("robot"), get("ee_frame"));
+    if let Some(names) = v["joint_names"].as_array() {
+        let names: Vec<String> = names
+            .iter()
+            .map(|n| n.as_str().unwrap_or("?").to_string())
+            .collect();
+        s += &format!("joints: {}\n", names.join(", "));
+    }
+    for w in v["warnings"].as_array().into_iter().flatten() {
+        s += &format!("warning: {}\n", w.as_str().unwrap_or(""));
+    }
+    for key in [
+        "q", "qd", "qdd", "M", "g", "b", "tau", "J", "dJdt_qd", "T_ee", "qdd_fd",
+    ] {
+        let Some(val) = v.get(key) else { continue };
+        s += &format!("\n{key}:\n");
+        let rows: Vec<Vec<f64>> = match val.as_array() {
+            Some(a) if a.first().is_some_and(Value::is_array) => a
+                .iter()
+                .map(|r| {
+                    r.as_array()
+                        .into_iter()
+                        .flatten()
+                        .filter_map(Value::as_f64)
+                        .collect()
+                })
+                .collect(),
+            Some(a) => vec![a.iter().filter_map(Value::as_f64).collect()],
+            None => continue,
+        };
+        for r in rows {
+            let cells: Vec<String> = r.iter().map(|x| format!("{x:>13.6e}")).collect();
+            s += &format!("  {}\n", cells.join(" "));
+        }
+    }
+    s
 }

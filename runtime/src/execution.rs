@@ -1,1 +1,0 @@
-//! execution (TN 1255 servo level).
