@@ -196,8 +196,10 @@ pub enum Stmt {
         value: Expr,
         span: Span,
     },
-    /// `name = expr;` — assigns an `out` port or updates a `state`.
+    /// `/// doc` `name = expr;` — assigns an `out` port or updates a `state`; the doc
+    /// line, if any, labels the additions joining its top-level terms in op reports.
     Assign {
+        doc: String,
         target: Ident,
         value: Expr,
         span: Span,

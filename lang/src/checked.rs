@@ -93,12 +93,15 @@ pub enum TStmt {
     /// Assigns an `out` port (law bodies only).
     AssignOut {
         port: PortId,
+        /// The `///` line above it: the label of the additions joining its terms.
+        doc: String,
         value: TExpr,
         span: Span,
     },
     /// Updates a `state` port of the law. Later reads in the same cycle see the new value.
     AssignState {
         port: PortId,
+        doc: String,
         value: TExpr,
         span: Span,
     },

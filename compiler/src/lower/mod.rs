@@ -300,16 +300,26 @@ impl<'a> Lowerer<'a> {
                 }
                 frame.locals[i] = Some(v);
             }
-            TStmt::AssignOut { port, value, span } => {
-                let v = self.assigned(value, *span);
+            TStmt::AssignOut {
+                port,
+                doc,
+                value,
+                span,
+            } => {
+                let v = self.assigned(value, doc, *span);
                 let p = &self.law.ports[port.0 as usize];
                 let (shape, elem) = (p.ty.shape.clone(), p.ty.elem);
                 let offset = self.port_offset[port.0 as usize];
                 self.store_shaped(Buffer::Output, offset, &shape, &v, elem);
                 self.record_named(p.name.clone(), &shape, &v);
             }
-            TStmt::AssignState { port, value, span } => {
-                let v = self.assigned(value, *span);
+            TStmt::AssignState {
+                port,
+                doc,
+                value,
+                span,
+            } => {
+                let v = self.assigned(value, doc, *span);
                 let p = &self.law.ports[port.0 as usize];
                 let shape = p.ty.shape.clone();
                 let offset = self.port_offset[port.0 as usize];
@@ -331,7 +341,7 @@ impl<'a> Lowerer<'a> {
 
     /// Lowers the right-hand side of an assignment, giving each top-level additive
     /// term its own row in the op report and the joining adds to the statement.
-    fn assigned(&mut self, value: &TExpr, span: Span) -> Arr {
+    fn assigned(&mut self, value: &TExpr, doc: &str, span: Span) -> Arr {
         if !self.in_law_body() {
             return self.expr(value);
         }
@@ -347,7 +357,11 @@ impl<'a> Lowerer<'a> {
             vals.push(self.expr(leaf));
         }
         let (line, _) = self.map.line_col(span.file, span.start);
-        self.begin_term(format!("additions joining the terms (line {line})"), span);
+        let label = match doc {
+            "" => format!("additions joining the terms (line {line})"),
+            doc => doc.to_string(),
+        };
+        self.begin_term(label, span);
         let mut acc = vals[0].clone();
         for ((sub, _), v) in leaves.iter().zip(vals).skip(1) {
             acc = if *sub {

@@ -33,10 +33,11 @@ impl Cx<'_> {
                     span,
                 } => self.let_stmt(sc, doc, name, ty.as_ref(), value, *span),
                 Stmt::Assign {
+                    doc,
                     target,
                     value,
                     span,
-                } => self.assign(sc, target, value, *span),
+                } => self.assign(sc, doc, target, value, *span),
                 Stmt::Return { span, .. } => {
                     self.error(
                         Diagnostic::error("E0045", "a law has no `return`", *span)
@@ -147,6 +148,7 @@ impl Cx<'_> {
     fn assign(
         &mut self,
         sc: &mut Scope,
+        doc: &str,
         target: &Ident,
         value: &Expr,
         span: Span,
@@ -235,8 +237,18 @@ impl Cx<'_> {
             }
         }
         Some(match kind {
-            VarKind::Port(port, PortClass::Out) => TStmt::AssignOut { port, value, span },
-            VarKind::Port(port, _) => TStmt::AssignState { port, value, span },
+            VarKind::Port(port, PortClass::Out) => TStmt::AssignOut {
+                port,
+                doc: doc.to_string(),
+                value,
+                span,
+            },
+            VarKind::Port(port, _) => TStmt::AssignState {
+                port,
+                doc: doc.to_string(),
+                value,
+                span,
+            },
             VarKind::FnState(state) => TStmt::AssignFnState { state, value, span },
             _ => return None,
         })
@@ -270,10 +282,11 @@ impl Cx<'_> {
                 span,
             } => self.let_stmt(sc, doc, name, ty.as_ref(), value, *span),
             Stmt::Assign {
+                doc,
                 target,
                 value,
                 span,
-            } => self.assign(sc, target, value, *span),
+            } => self.assign(sc, doc, target, value, *span),
             Stmt::Return { value, span } => {
                 let value = self.expr(sc, value)?;
                 Some(TStmt::Return { value, span: *span })

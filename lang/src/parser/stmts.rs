@@ -48,7 +48,7 @@ pub fn stmt(i: In, doc: String) -> PResult<Stmt> {
         let span = j.extra.span(start, end + 1);
         return Ok((j, Stmt::Return { value, span }));
     }
-    assign_stmt(i)
+    assign_stmt(i, doc)
 }
 
 /// `let_stmt = "let" ident (":" type)? "=" expr ";"` (after `let`).
@@ -78,7 +78,7 @@ fn let_stmt(i: In, doc: String, start: usize) -> PResult<Stmt> {
 }
 
 /// `assign_stmt = ident "=" expr ";"`
-fn assign_stmt(i: In) -> PResult<Stmt> {
+fn assign_stmt(i: In, doc: String) -> PResult<Stmt> {
     let (_, start) = pos(i)?;
     let (i, target) = expecting("a declaration or a statement", ident)(i)?;
     let (i, _) = cut(sym("="))(i)?;
@@ -88,6 +88,7 @@ fn assign_stmt(i: In) -> PResult<Stmt> {
     Ok((
         i,
         Stmt::Assign {
+            doc,
             target,
             value,
             span,
