@@ -2,6 +2,8 @@
 //! 6×6 articulated inertias. It shares only the chain description and spatial
 //! primitives with World Modeling (which solves M q̈ = τ − b − g with CRBA and RNEA),
 //! so an error in one algorithm cannot cancel in the other.
+// The recursions walk several per-joint arrays in step; index loops read best.
+#![allow(clippy::needless_range_loop)]
 
 use crate::world_model::spatial::{Force, Motion, Pose};
 use crate::world_model::Chain;

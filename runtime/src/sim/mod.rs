@@ -6,6 +6,8 @@
 //! dynamics (§8.1: L di/dt = u − R i − Ke n θ̇, τ = n Kτ i), a contact plane seen
 //! through a force/torque sensor, push disturbances, encoder quantisation and seeded
 //! sensor noise. Nothing allocates in [`Plant::step`].
+// The recursions walk several per-joint arrays in step; index loops read best.
+#![allow(clippy::needless_range_loop)]
 
 pub mod aba;
 
@@ -182,9 +184,9 @@ impl Plant {
                     found: m.len(),
                 });
             }
-            if m.iter()
-                .any(|m| !(m.r > 0.0) || m.l < 0.0 || !m.kt.is_finite() || !m.n.is_finite())
-            {
+            if m.iter().any(|m| {
+                m.r <= 0.0 || m.r.is_nan() || m.l < 0.0 || !m.kt.is_finite() || !m.n.is_finite()
+            }) {
                 return Err(err("motors (R must be > 0, L ≥ 0)"));
             }
         }

@@ -4,6 +4,8 @@
 //!
 //! [`Dynamics::update`] computes the terms Execution's laws use from one joint sample
 //! and returns them as [`ModelTerms`]; nothing allocates after [`Dynamics::new`].
+// The recursions walk several per-joint arrays in step; index loops read best.
+#![allow(clippy::needless_range_loop)]
 
 use super::linalg;
 use super::robot::{JointKind, Robot};

@@ -12,7 +12,7 @@ pub fn cholesky(a: &DMatrix<f64>, l: &mut DMatrix<f64>, n: usize) -> bool {
         for k in 0..j {
             d -= l[(j, k)] * l[(j, k)];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if d <= 0.0 || !d.is_finite() {
             return false;
         }
         let d = d.sqrt();
