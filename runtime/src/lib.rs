@@ -12,6 +12,8 @@ pub mod job_assignment;
 pub mod packet;
 pub mod planning;
 pub mod recorder;
+pub mod schedule;
+pub mod servo;
 pub mod sim;
 pub mod status;
 pub mod world_model;

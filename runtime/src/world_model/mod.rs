@@ -11,6 +11,7 @@
 
 pub mod dh;
 pub mod dynamics;
+pub mod feed;
 mod linalg;
 pub mod robot;
 pub mod spatial;

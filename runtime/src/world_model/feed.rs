@@ -1,0 +1,492 @@
+//! World Modeling support for Execution (TN 1255 §7.2): feedback in the law's
+//! coordinates every cycle, model terms at a slower rate of their own.
+//!
+//! A [`Feed`] turns one joint [`Sample`] per cycle into two flat word buffers
+//! with fixed layouts ([`FeedLayout`]), which Execution binds kernel ports to
+//! once per law:
+//!
+//! - **feedback** (every cycle): `z`, `z_dot`, `f_z` in the law's space, plus
+//!   `f_x` (the measured wrench), `theta`, `theta_dot` and `tau_theta` (zeros
+//!   when the robot has no torque sensing).
+//!   - joint space: z = θ, ż = θ̇, f_z = Jᵀ f_x with the J of the last model update;
+//!   - motor space: z = G θ, ż = G θ̇ (gear ratios), f_z as in joint space;
+//!   - world space: z = [p; φ], ż = J θ̇, f_z = f_x. p is the position of the
+//!     robot's end-effector frame in the base frame; φ is the rotation vector
+//!     of R·R_refᵀ (world axes), where R_ref is the end-effector orientation of
+//!     the first sample (or one set with [`Feed::set_reference_orientation`]).
+//!     Near the reference φ̇ ≈ ω, the angular rows of J θ̇. The kinematics and
+//!     Jacobian for z and ż are computed from this cycle's sample.
+//! - **model terms** (every `model_every` cycles, and at the first good
+//!   sample): M, b, g, J, J̇q̇, friction and, when a bound law needs them, Λ, μ,
+//!   p and the pseudo-inverse J* = Jᵀ(JJᵀ)⁻¹ — all terms of one update from
+//!   the same joint sample. Matrices are stored row-major. A singular Λ or JJᵀ
+//!   writes NaN into the terms that depend on it, which Execution's guard turns
+//!   into a `ServoError` for exactly the laws that use them.
+//!
+//! A sample with NaN or infinite positions or rates is copied into the
+//! feedback as it is (the guard sees it the same cycle) but never used for a
+//! model update. Nothing here allocates after [`Feed::new`].
+
+use super::{Chain, Dynamics, Pose, Robot};
+use nalgebra::{Matrix3, Matrix6xX, Rotation3};
+use std::fmt;
+use std::ops::Range;
+
+/// The space the feedback is expressed in (the law's C_z).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FeedSpace {
+    /// Motor angles and rates.
+    Motor,
+    /// Joint angles and rates.
+    Joint,
+    /// End-effector position and rotation vector in the base frame.
+    World,
+}
+
+/// One joint sample from sensory processing.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a> {
+    /// Joint positions (n).
+    pub q: &'a [f64],
+    /// Joint rates (n).
+    pub qd: &'a [f64],
+    /// Measured end-effector wrench [f; n] in base axes.
+    pub wrench: [f64; 6],
+    /// Measured joint torques (n), if the robot senses them.
+    pub tau_theta: Option<&'a [f64]>,
+    /// False when sensory processing has no new data this cycle.
+    pub fresh: bool,
+}
+
+/// A sample that does not fit the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SampleSizeError {
+    /// What was wrong: `"q"`, `"qd"` or `"tau_theta"`.
+    pub what: &'static str,
+    /// Elements required (the robot's joints).
+    pub expected: usize,
+    /// Elements given.
+    pub got: usize,
+}
+
+impl fmt::Display for SampleSizeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "sample {} has {} elements, the robot has {} joints",
+            self.what, self.got, self.expected
+        )
+    }
+}
+
+impl std::error::Error for SampleSizeError {}
+
+/// Which optional model terms to compute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Wants {
+    /// Λ, μ, p (a Cholesky of M and a 6×6 inverse).
+    pub task: bool,
+    /// J* = Jᵀ(JJᵀ)⁻¹.
+    pub pinv: bool,
+}
+
+/// Where each feedback and model port lives in a [`Feed`]'s buffers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FeedLayout {
+    /// Joints.
+    pub n: usize,
+    /// Dimension of the law space (n, or 6 for world space).
+    pub dim: usize,
+}
+
+/// Model ports: name, kind, and whether they need [`Wants`].
+const MODEL_PORTS: [(&str, ModelTerm); 16] = [
+    ("J", ModelTerm::J),
+    ("J_r", ModelTerm::J),
+    ("M", ModelTerm::M),
+    ("A_r", ModelTerm::M),
+    ("Lambda", ModelTerm::Lambda),
+    ("Mx", ModelTerm::Lambda),
+    ("Lambda_r", ModelTerm::Lambda),
+    ("b", ModelTerm::B),
+    ("tau_cent", ModelTerm::B),
+    ("g", ModelTerm::G),
+    ("tau_gravity", ModelTerm::G),
+    ("mu", ModelTerm::Mu),
+    ("p", ModelTerm::P),
+    ("Jdot_theta_dot", ModelTerm::JdotQd),
+    ("tau_friction", ModelTerm::Friction),
+    ("Jinv", ModelTerm::Jinv),
+];
+
+/// The distinct model terms, in buffer order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ModelTerm {
+    J,
+    M,
+    Lambda,
+    B,
+    G,
+    Mu,
+    P,
+    JdotQd,
+    Friction,
+    Jinv,
+}
+
+impl ModelTerm {
+    const ALL: [ModelTerm; 10] = [
+        ModelTerm::J,
+        ModelTerm::M,
+        ModelTerm::Lambda,
+        ModelTerm::B,
+        ModelTerm::G,
+        ModelTerm::Mu,
+        ModelTerm::P,
+        ModelTerm::JdotQd,
+        ModelTerm::Friction,
+        ModelTerm::Jinv,
+    ];
+
+    fn len(self, n: usize) -> usize {
+        match self {
+            ModelTerm::J | ModelTerm::Jinv => 6 * n,
+            ModelTerm::M => n * n,
+            ModelTerm::Lambda => 36,
+            ModelTerm::B | ModelTerm::G | ModelTerm::Friction => n,
+            ModelTerm::Mu | ModelTerm::P | ModelTerm::JdotQd => 6,
+        }
+    }
+
+    fn wants(self) -> Wants {
+        match self {
+            ModelTerm::Lambda | ModelTerm::Mu | ModelTerm::P => Wants {
+                task: true,
+                pinv: false,
+            },
+            ModelTerm::Jinv => Wants {
+                task: false,
+                pinv: true,
+            },
+            _ => Wants::default(),
+        }
+    }
+}
+
+/// Feedback ports in buffer order.
+const FEEDBACK_PORTS: [&str; 7] = [
+    "z",
+    "z_dot",
+    "f_z",
+    "f_x",
+    "theta",
+    "theta_dot",
+    "tau_theta",
+];
+
+impl FeedLayout {
+    fn feedback_len(&self, i: usize) -> usize {
+        match i {
+            0..=2 => self.dim,
+            3 => 6,
+            _ => self.n,
+        }
+    }
+
+    /// The word range of a feedback port, if `name` is one.
+    pub fn feedback(&self, name: &str) -> Option<Range<usize>> {
+        let k = FEEDBACK_PORTS.iter().position(|p| *p == name)?;
+        let start: usize = (0..k).map(|i| self.feedback_len(i)).sum();
+        Some(start..start + self.feedback_len(k))
+    }
+
+    /// Words of the feedback buffer.
+    pub fn feedback_words(&self) -> usize {
+        (0..FEEDBACK_PORTS.len())
+            .map(|i| self.feedback_len(i))
+            .sum()
+    }
+
+    fn term(&self, t: ModelTerm) -> Range<usize> {
+        let mut start = 0;
+        for u in ModelTerm::ALL {
+            if u == t {
+                break;
+            }
+            start += u.len(self.n);
+        }
+        start..start + t.len(self.n)
+    }
+
+    /// The word range of a model port and the optional terms it needs, if
+    /// `name` is one (aliases like `tau_gravity` = `g` share a range).
+    pub fn model(&self, name: &str) -> Option<(Range<usize>, Wants)> {
+        let (_, t) = MODEL_PORTS.iter().find(|(p, _)| *p == name)?;
+        Some((self.term(*t), t.wants()))
+    }
+
+    /// Words of the model buffer.
+    pub fn model_words(&self) -> usize {
+        ModelTerm::ALL.iter().map(|t| t.len(self.n)).sum()
+    }
+
+    /// The range of g in the model buffer (for the gravity-hold safe output).
+    pub fn gravity(&self) -> Range<usize> {
+        self.term(ModelTerm::G)
+    }
+}
+
+/// World Modeling's per-cycle feedback and slower model terms for one robot.
+#[derive(Debug, Clone)]
+pub struct Feed {
+    space: FeedSpace,
+    layout: FeedLayout,
+    model_every: u32,
+    wants: Wants,
+    chain: Chain,
+    local: Vec<Pose>,
+    world: Vec<Pose>,
+    jac: Matrix6xX<f64>,
+    dynamics: Dynamics,
+    r_ref: Option<Matrix3<f64>>,
+    feedback: Box<[f64]>,
+    model: Box<[f64]>,
+    since_model: u32,
+    has_model: bool,
+    model_updated: bool,
+}
+
+impl Feed {
+    /// A feed for `robot` in `space`, updating the model every `model_every`
+    /// cycles (0 is taken as 1). Allocates every buffer now.
+    pub fn new(robot: &Robot, space: FeedSpace, model_every: u32) -> Feed {
+        let n = robot.n();
+        let dim = if space == FeedSpace::World { 6 } else { n };
+        let layout = FeedLayout { n, dim };
+        Feed {
+            space,
+            layout,
+            model_every: model_every.max(1),
+            wants: Wants::default(),
+            chain: Chain::new(robot),
+            local: vec![Pose::identity(); n],
+            world: vec![Pose::identity(); n],
+            jac: Matrix6xX::zeros(n),
+            dynamics: Dynamics::new(robot),
+            r_ref: None,
+            feedback: vec![0.0; layout.feedback_words()].into_boxed_slice(),
+            model: vec![0.0; layout.model_words()].into_boxed_slice(),
+            since_model: 0,
+            has_model: false,
+            model_updated: false,
+        }
+    }
+
+    /// The buffer layout.
+    pub fn layout(&self) -> FeedLayout {
+        self.layout
+    }
+
+    /// The feedback space.
+    pub fn space(&self) -> FeedSpace {
+        self.space
+    }
+
+    /// Adds optional terms to compute from the next model update on.
+    pub fn require(&mut self, wants: Wants) {
+        self.wants.task |= wants.task;
+        self.wants.pinv |= wants.pinv;
+        self.dynamics.set_task_terms(self.wants.task);
+    }
+
+    /// Fixes the reference orientation φ is measured from (world space).
+    pub fn set_reference_orientation(&mut self, r: Matrix3<f64>) {
+        self.r_ref = Some(r);
+    }
+
+    /// Feedback words (layout [`FeedLayout::feedback`]).
+    pub fn feedback(&self) -> &[f64] {
+        &self.feedback
+    }
+
+    /// Model words (layout [`FeedLayout::model`]).
+    pub fn model(&self) -> &[f64] {
+        &self.model
+    }
+
+    /// g of the last model update (zeros before the first).
+    pub fn gravity(&self) -> &[f64] {
+        self.model.get(self.layout.gravity()).unwrap_or(&[])
+    }
+
+    /// True when the last [`Feed::update`] refreshed the model terms.
+    pub fn model_updated(&self) -> bool {
+        self.model_updated
+    }
+
+    /// True once a model update has happened.
+    pub fn has_model(&self) -> bool {
+        self.has_model
+    }
+
+    /// Takes one cycle's sample: feedback always, model terms when due (and
+    /// the sample is finite). Never allocates.
+    pub fn update(&mut self, s: &Sample) -> Result<(), SampleSizeError> {
+        let n = self.layout.n;
+        check_len("q", s.q, n)?;
+        check_len("qd", s.qd, n)?;
+        if let Some(t) = s.tau_theta {
+            check_len("tau_theta", t, n)?;
+        }
+        let finite = s.q.iter().chain(s.qd).all(|x| x.is_finite());
+        self.model_updated = false;
+        if finite && (!self.has_model || self.since_model + 1 >= self.model_every) {
+            self.update_model(s.q, s.qd);
+        } else {
+            self.since_model = self.since_model.saturating_add(1);
+        }
+        self.write_feedback(s, finite);
+        Ok(())
+    }
+
+    /// Forces a model update from `s` now (e.g. at start-up).
+    fn update_model(&mut self, q: &[f64], qd: &[f64]) {
+        self.since_model = 0;
+        self.has_model = true;
+        self.model_updated = true;
+        let l = self.layout;
+        let Ok(t) = self.dynamics.update(q, qd) else {
+            self.model.fill(f64::NAN);
+            return;
+        };
+        let words = &mut self.model;
+        let put = |words: &mut [f64], term: ModelTerm, f: &mut dyn FnMut(usize) -> f64| {
+            if let Some(dst) = words.get_mut(l.term(term)) {
+                for (i, w) in dst.iter_mut().enumerate() {
+                    *w = f(i);
+                }
+            }
+        };
+        put(words, ModelTerm::J, &mut |i| t.j[(i / l.n, i % l.n)]);
+        put(words, ModelTerm::M, &mut |i| t.m[(i / l.n, i % l.n)]);
+        put(words, ModelTerm::B, &mut |i| t.b[i]);
+        put(words, ModelTerm::G, &mut |i| t.g[i]);
+        put(words, ModelTerm::JdotQd, &mut |i| t.djdt_qd[i]);
+        match &t.task {
+            Some(task) => {
+                put(words, ModelTerm::Lambda, &mut |i| {
+                    task.lambda[(i / 6, i % 6)]
+                });
+                put(words, ModelTerm::Mu, &mut |i| task.mu[i]);
+                put(words, ModelTerm::P, &mut |i| task.p[i]);
+            }
+            None => {
+                let nan = if self.wants.task { f64::NAN } else { 0.0 };
+                for term in [ModelTerm::Lambda, ModelTerm::Mu, ModelTerm::P] {
+                    put(words, term, &mut |_| nan);
+                }
+            }
+        }
+        if let Some(dst) = words.get_mut(l.term(ModelTerm::Friction)) {
+            if self.dynamics.friction(qd, dst).is_err() {
+                dst.fill(f64::NAN);
+            }
+        }
+        if self.wants.pinv {
+            match self.dynamics.pseudo_inverse() {
+                Ok((jstar, _)) => put(words, ModelTerm::Jinv, &mut |i| jstar[(i / 6, i % 6)]),
+                Err(_) => put(words, ModelTerm::Jinv, &mut |_| f64::NAN),
+            }
+        }
+    }
+
+    /// Writes this cycle's feedback words.
+    fn write_feedback(&mut self, s: &Sample, finite: bool) {
+        let l = self.layout;
+        let (n, dim) = (l.n, l.dim);
+        let fb = &mut self.feedback;
+        // Layout: z | z_dot | f_z | f_x | theta | theta_dot | tau_theta.
+        let (z, rest) = fb.split_at_mut(dim);
+        let (zd, rest) = rest.split_at_mut(dim);
+        let (fz, rest) = rest.split_at_mut(dim);
+        let (fx, rest) = rest.split_at_mut(6);
+        let (th, rest) = rest.split_at_mut(n);
+        let (thd, tt) = rest.split_at_mut(n);
+        fx.copy_from_slice(&s.wrench);
+        th.copy_from_slice(s.q);
+        thd.copy_from_slice(s.qd);
+        match s.tau_theta {
+            Some(t) => tt.copy_from_slice(t),
+            None => tt.fill(0.0),
+        }
+        match self.space {
+            FeedSpace::Joint => {
+                z.copy_from_slice(s.q);
+                zd.copy_from_slice(s.qd);
+            }
+            FeedSpace::Motor => {
+                self.dynamics.to_motor_positions(s.q, z);
+                self.dynamics.to_motor_positions(s.qd, zd);
+            }
+            FeedSpace::World => {
+                if finite {
+                    world_feedback(
+                        &self.chain,
+                        (&mut self.local, &mut self.world, &mut self.jac),
+                        &mut self.r_ref,
+                        s,
+                        z,
+                        zd,
+                    );
+                } else {
+                    z.fill(f64::NAN);
+                    zd.fill(f64::NAN);
+                }
+                fz.copy_from_slice(&s.wrench);
+                return;
+            }
+        }
+        // Joint-like spaces: f_z = Jᵀ f_x with the model's J.
+        let j = self.model.get(l.term(ModelTerm::J)).unwrap_or(&[]);
+        for (c, out) in fz.iter_mut().enumerate() {
+            *out = (0..6)
+                .map(|r| j.get(r * n + c).copied().unwrap_or(0.0) * s.wrench[r])
+                .sum();
+        }
+    }
+}
+
+/// z = [p; φ] and ż = J θ̇ of the end-effector frame for a finite sample.
+fn world_feedback(
+    chain: &Chain,
+    (local, world, jac): (&mut [Pose], &mut [Pose], &mut Matrix6xX<f64>),
+    r_ref: &mut Option<Matrix3<f64>>,
+    s: &Sample,
+    z: &mut [f64],
+    zd: &mut [f64],
+) {
+    chain.kinematics(s.q, local, world);
+    let ee = chain.ee_world(world);
+    chain.jacobian(world, &ee, jac);
+    let r0 = *r_ref.get_or_insert(ee.r);
+    let phi = Rotation3::from_matrix_unchecked(ee.r * r0.transpose()).scaled_axis();
+    for i in 0..3 {
+        z[i] = ee.p[i];
+        z[3 + i] = phi[i];
+    }
+    for (r, out) in zd.iter_mut().enumerate() {
+        *out = (0..s.qd.len()).map(|c| jac[(r, c)] * s.qd[c]).sum();
+    }
+}
+
+fn check_len(what: &'static str, v: &[f64], n: usize) -> Result<(), SampleSizeError> {
+    if v.len() == n {
+        Ok(())
+    } else {
+        Err(SampleSizeError {
+            what,
+            expected: n,
+            got: v.len(),
+        })
+    }
+}
