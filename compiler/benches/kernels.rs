@@ -2,7 +2,7 @@
 //! against the reference interpreter, in one run (the machines are noisy: compare the
 //! medians of one run, not absolute times across runs).
 //!
-//! `cargo bench --bench kernels` — laws: the reformulated operational-space law at 6 and
+//! `cargo bench -p servolaw-compiler --bench kernels` — laws: the reformulated operational-space law at 6 and
 //! 7 joints, computed torque at 7, PID at 6.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
@@ -17,7 +17,7 @@ use std::hint::black_box;
 const SETS: usize = 64;
 
 fn program(file: &str, n: usize) -> servolaw_compiler::ir::Program {
-    let path = format!("{}/algorithms/{file}.law", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/../algorithms/{file}.law", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).expect("shipped law");
     let src = Sources::new(&path, &text, servolaw_stdlib::SOURCES);
     let mut options = Options::default();
