@@ -56,7 +56,7 @@ fn count_steps(law_name: &str, world: bool) -> u64 {
     let mut total = 0;
     for k in 0..2000u64 {
         if world {
-            if k % 10 == 0 {
+            if k.is_multiple_of(10) {
                 let t = (k + 10) as f64 * s.period();
                 let mut x = x0;
                 x[0] += 0.01 * t;

@@ -146,7 +146,7 @@ pub fn feed_points(s: &mut ServoLevel, law: &str, k: u64) {
         s.submit(&joint_point(law, 0.0, &q, &qd))
             .expect("first point");
     }
-    if k % 10 == 0 {
+    if k.is_multiple_of(10) {
         let t = (k + 10) as f64 * s.period();
         let (q, qd) = path(t);
         s.submit(&joint_point(law, t, &q, &qd)).expect("point");

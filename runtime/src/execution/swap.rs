@@ -14,7 +14,7 @@ use crate::world_model::feed::{FeedLayout, FeedSpace};
 use servolaw_compiler::pipeline::{compile, Options, Sources};
 use servolaw_compiler::{Backend, Executable};
 use servolaw_lang::ast::SpaceSpec;
-use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TryRecvError};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
 /// Jobs and outcomes each channel holds before senders must wait (or, on the
@@ -153,10 +153,7 @@ impl Worker {
 
     /// The next outcome, if one is ready. Never blocks.
     pub fn try_outcome(&self) -> Option<Outcome> {
-        match self.results.as_ref()?.try_recv() {
-            Ok(o) => Some(o),
-            Err(TryRecvError::Empty | TryRecvError::Disconnected) => None,
-        }
+        self.results.as_ref()?.try_recv().ok()
     }
 
     /// Waits for the next outcome (stepped mode; never on a real-time cycle).
