@@ -62,7 +62,15 @@ impl Lowerer<'_> {
             }
             TExprKind::Binary(op, l, r) => self.binary(*op, l, r),
             TExprKind::Transpose(x) => self.expr(x).transpose(),
-            TExprKind::Slice { base, rows, cols } => self.expr(base).slice(*rows, *cols),
+            TExprKind::Slice { base, rows, cols } => {
+                let a = self.expr(base).slice(*rows, *cols);
+                // A row `A[i, a:b]` has a vector type, and vectors are columns.
+                if matches!(e.ty.shape, Shape::Vec { .. }) && a.rows == 1 && a.cols > 1 {
+                    a.transpose()
+                } else {
+                    a
+                }
+            }
             TExprKind::Stack(rows) => self.stack(rows),
             TExprKind::Builtin(b, args) => self.builtin(*b, args, e),
             TExprKind::Prev { arg, init } => self.prev(arg, *init, e),
