@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod cmd;
+mod sim;
 
 /// Control laws for the manipulator servo level (NIST TN 1255).
 #[derive(Parser)]
@@ -31,6 +32,8 @@ enum Command {
     Model(cmd::model::Args),
     /// Print the catalogue of shipped laws (docs/algorithms.md) as markdown.
     Catalogue(cmd::catalogue::Args),
+    /// Run a law on the simulated arm in closed loop: summary, plot and CSV log.
+    Sim(cmd::sim::Args),
 }
 
 fn main() -> ExitCode {
@@ -51,5 +54,6 @@ fn main() -> ExitCode {
         Command::Bench(args) => cmd::bench::run(args),
         Command::Model(args) => cmd::model::run(args),
         Command::Catalogue(args) => cmd::catalogue::run(args),
+        Command::Sim(args) => cmd::sim::run(args),
     }
 }

@@ -14,6 +14,7 @@ pub mod planning;
 pub mod recorder;
 pub mod schedule;
 pub mod servo;
+pub mod scenario;
 pub mod sim;
 pub mod status;
 pub mod world_model;

@@ -11,3 +11,4 @@ pub mod model;
 pub mod ops;
 pub mod ports;
 pub mod run;
+pub mod sim;

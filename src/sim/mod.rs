@@ -1,0 +1,3 @@
+//! Parts of `servolaw sim` that live in the binary: the plots.
+
+pub mod plot;
