@@ -146,6 +146,7 @@ fn counts_agree(c: &Compiled) -> Result<(), String> {
 /// Generates, compiles and runs `count` laws from `seed`; returns the instructions seen.
 fn run_random_laws(seed: u64, count: usize) -> usize {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let started = std::time::Instant::now();
     let mut insts = 0;
     for i in 0..count {
         let law = gen::law(&mut rng, i);
@@ -169,6 +170,11 @@ fn run_random_laws(seed: u64, count: usize) -> usize {
             );
         }
     }
+    // Shown with `--nocapture`: the throughput figures quoted in the report.
+    eprintln!(
+        "seed {seed:#x}: {count} laws, {insts} IR instructions, {:.2?}",
+        started.elapsed()
+    );
     insts
 }
 
