@@ -4,7 +4,7 @@
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use servolaw_runtime::scenario::log::Log;
+use servolaw_runtime::scenario::log::{Log, Row};
 use servolaw_runtime::scenario::run::RunResult;
 use servolaw_runtime::status::Status;
 use std::path::Path;
@@ -304,11 +304,8 @@ where
 }
 
 /// Maximal runs of rows that are `same` as the run's first row: (start t, last t, first row).
-fn runs<'a>(
-    log: &'a Log,
-    same: impl Fn(&servolaw_runtime::scenario::log::Row, &servolaw_runtime::scenario::log::Row) -> bool,
-) -> Vec<(f64, f64, &'a servolaw_runtime::scenario::log::Row)> {
-    let mut out: Vec<(f64, f64, &servolaw_runtime::scenario::log::Row)> = Vec::new();
+fn runs(log: &Log, same: impl Fn(&Row, &Row) -> bool) -> Vec<(f64, f64, &Row)> {
+    let mut out: Vec<(f64, f64, &Row)> = Vec::new();
     for r in &log.rows {
         match out.last_mut() {
             Some((_, end, first)) if same(first, r) => *end = r.t,

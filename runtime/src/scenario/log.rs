@@ -67,6 +67,14 @@ impl Log {
         }
     }
 
+    /// The index of law `name`, or `usize::MAX` when it never ran.
+    pub fn law_index_of(&self, name: &str) -> usize {
+        self.laws
+            .iter()
+            .position(|l| l == name)
+            .unwrap_or(usize::MAX)
+    }
+
     /// The name of law `i` (`?` for an index that was never added).
     pub fn law_name(&self, i: usize) -> &str {
         self.laws.get(i).map_or("?", String::as_str)

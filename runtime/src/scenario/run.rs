@@ -306,9 +306,11 @@ impl Loop {
     /// One cycle; false when the run has to stop (the plant diverged).
     fn cycle(&mut self, k: u64) -> Result<bool, String> {
         let t = k as f64 * self.dt;
-        self.request_swaps(k, t)?;
         self.apply_events(k, t)?;
         self.send_points(t)?;
+        // After the points: a refused law's Cmd_error then shows this very cycle
+        // (the next accepted point clears it, as the servo level defines).
+        self.request_swaps(k, t)?;
         if self.clear_at.is_some_and(|c| t >= c) {
             self.clear_at = None;
             self.servo.clear_servo_error();

@@ -25,7 +25,8 @@ pub struct Tracking {
 pub struct Torque {
     /// Largest |τ_i| over the run.
     pub max_abs: f64,
-    /// Largest |τ_i(k) − τ_i(k−1)| over the run.
+    /// Largest |τ_i(k) − τ_i(k−1)| over the run, from k = 2 on (the servo level's
+    /// first command starts from rest and would hide every later step).
     pub max_step: f64,
 }
 
@@ -154,7 +155,12 @@ pub fn torque(log: &Log) -> Torque {
     for (k, r) in log.rows.iter().enumerate() {
         for (i, v) in r.tau.iter().enumerate() {
             t.max_abs = t.max_abs.max(v.abs());
-            if let Some(prev) = k.checked_sub(1).and_then(|p| log.rows.get(p)) {
+            // From the second cycle on: the first is the start from rest.
+            if let Some(prev) = k
+                .checked_sub(1)
+                .filter(|p| *p >= 1)
+                .and_then(|p| log.rows.get(p))
+            {
                 let step = (v - prev.tau.get(i).copied().unwrap_or(*v)).abs();
                 t.max_step = t.max_step.max(step);
             }
@@ -310,7 +316,7 @@ mod tests {
         }
     }
 
-    /// Errors of 0.3 and 0.4 give rms √((0.09 + 0.16)/2); steps 2 and 3 give max 3.
+    /// Errors 0.3, −0.4 and 0 give rms √((0.09 + 0.16)/3); the step from cycle 1 to 2 is 3.
     #[test]
     fn tracking_and_torque_by_hand() {
         let mut log = Log {

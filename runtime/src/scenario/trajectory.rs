@@ -149,12 +149,17 @@ fn via_velocities(points: &[(f64, Vec<f64>)], profile: Profile, dim: usize) -> V
     if profile == Profile::MinimumJerk {
         return vel;
     }
-    for i in 1..points.len().saturating_sub(1) {
+    for (i, v) in vel
+        .iter_mut()
+        .enumerate()
+        .take(points.len().saturating_sub(1))
+        .skip(1)
+    {
         let (a, b, c) = (&points[i - 1], &points[i], &points[i + 1]);
-        for k in 0..dim {
+        for (k, vk) in v.iter_mut().enumerate() {
             let s0 = (b.1[k] - a.1[k]) / (b.0 - a.0);
             let s1 = (c.1[k] - b.1[k]) / (c.0 - b.0);
-            vel[i][k] = if s0 * s1 > 0.0 { 0.5 * (s0 + s1) } else { 0.0 };
+            *vk = if s0 * s1 > 0.0 { 0.5 * (s0 + s1) } else { 0.0 };
         }
     }
     vel

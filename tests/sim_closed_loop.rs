@@ -1,0 +1,139 @@
+//! Closed-loop runs of the shipped scenarios, stepped (deterministic): the servo
+//! level with its laws against the simulated plant. Each bar is derived from the
+//! physics of the case, not copied from a run.
+
+use servolaw_runtime::scenario::run::{run, RunOptions, RunResult};
+use servolaw_runtime::scenario::{load, Scenario};
+use servolaw_runtime::status::{CmdErrorReason, ServoErrorReason, Status};
+
+fn go(sc: &Scenario, duration: Option<f64>) -> RunResult {
+    let opts = RunOptions {
+        duration,
+        ..RunOptions::default()
+    };
+    run(sc, &opts, &mut |_, _| {}).unwrap_or_else(|e| panic!("{}: {e}", sc.name))
+}
+
+/// Computed torque on the nominal model cancels the dynamics, leaving
+/// ë + Kv ė + Kp e = 0 driven only by what the servo level approximates: model
+/// terms 5 cycles old, Hermite interpolation of 10 ms points, a 1 ms hold. At a
+/// 1 rad/s peak rate those are far below a milliradian, hence rms < 1e-3 rad.
+/// PD with the same stiffness per joint and no model must carry gravity and the
+/// inertial torques on position error: it is worse by more than a factor of 5.
+#[test]
+fn computed_torque_tracks_a_1_rad_per_s_path_and_pd_does_worse() {
+    let sc = load("joint_tracking").unwrap();
+    let ct = go(&sc, Some(1.6));
+    let rms = ct.summary.tracking.joint_rms_rad.unwrap();
+    assert!(rms < 1e-3, "computed torque rms {rms}");
+    let peak = ct
+        .log
+        .rows
+        .iter()
+        .flat_map(|r| r.qd.iter())
+        .fold(0.0_f64, |m, v| m.max(v.abs()));
+    assert!((0.9..1.1).contains(&peak), "peak joint rate {peak} rad/s");
+
+    let mut pd = sc.clone();
+    pd.law.name = "pd".into();
+    let g = |v: [f64; 7]| servolaw_runtime::scenario::spec::Values::Vector(v.to_vec());
+    pd.law.gains.insert(
+        "Kp".into(),
+        g([600.0, 600.0, 600.0, 600.0, 250.0, 150.0, 50.0]),
+    );
+    pd.law
+        .gains
+        .insert("Kv".into(), g([50.0, 50.0, 50.0, 20.0, 10.0, 10.0, 5.0]));
+    let pd = go(&pd, Some(1.6));
+    let pd_rms = pd.summary.tracking.joint_rms_rad.unwrap();
+    assert!(
+        pd_rms > 5.0 * rms,
+        "pd rms {pd_rms} vs computed torque {rms}"
+    );
+}
+
+/// A swap is blended over the servo's blend cycles, so the torque difference the
+/// swap itself causes must be no larger than the largest step of an ordinary
+/// cycle (one outside the first cycle and each swap's blend window).
+///
+/// Ignored: it fails today. At the first swap (pd_gravity → computed_torque) the
+/// bump is 0.41 N m against ordinary steps of at most 0.07 N m, and for the ~20
+/// blend cycles after it the torque alternates cycle to cycle (±1 N m on joints 1
+/// and 4) before settling: the blend, not the laws, makes the step. Reported to the
+/// servo level's owner; this test is the bar the issue sets.
+#[test]
+#[ignore = "servo level: the swap blend alternates for ~20 cycles (see doc)"]
+fn hot_swap_bumps_are_no_larger_than_ordinary_steps() {
+    let sc = load("hot_swap").unwrap();
+    let res = go(&sc, None);
+    assert_eq!(res.swap_cycles.len(), 2, "{:?}", res.summary.events);
+    let blend = 25;
+    let near_swap = |k: usize| {
+        res.swap_cycles
+            .iter()
+            .any(|(c, _)| k >= *c && k <= c + blend)
+    };
+    let rows = &res.log.rows;
+    let mut ordinary = 0.0_f64;
+    for k in 2..rows.len() {
+        if near_swap(k) {
+            continue;
+        }
+        for (a, b) in rows[k].tau.iter().zip(&rows[k - 1].tau) {
+            ordinary = ordinary.max((a - b).abs());
+        }
+    }
+    for (c, s) in &res.swap_cycles {
+        assert!(
+            s.bump <= ordinary,
+            "swap at cycle {c}: bump {} > ordinary step {ordinary}",
+            s.bump
+        );
+        assert_eq!(rows[*c].law, res.log.law_index_of(&s.to));
+    }
+}
+
+/// The first cycle at or after `t` whose status satisfies `pred`, as a time.
+fn first(res: &RunResult, from: f64, pred: impl Fn(&Status) -> bool) -> Option<f64> {
+    res.log
+        .rows
+        .iter()
+        .find(|r| r.t >= from - 1e-9 && pred(&r.status))
+        .map(|r| r.t)
+}
+
+/// Each fault of the `faults` scenario shows as its Status at the time the servo
+/// level's rules give, and the run reaches its end: a malformed command is refused
+/// at once; NaN feedback is a servo error the same cycle; stale sensors are one after
+/// `stale_after_s` = 20 ms; a law that fails to compile is refused and the old law
+/// keeps running; silence from Primitive is a stale command after 0.5 s.
+#[test]
+fn faults_give_the_expected_status_at_the_expected_time() {
+    let sc = load("faults").unwrap();
+    let res = go(&sc, None);
+    assert_eq!(res.log.rows.len(), 3200, "the run finished");
+    let close = |t: Option<f64>, want: f64, tol: f64| {
+        let t = t.unwrap_or(f64::NAN);
+        assert!((t - want).abs() <= tol + 1e-9, "at {t}, expected {want}");
+    };
+    let cmd = |s: &Status| matches!(s, Status::CmdError(CmdErrorReason::WrongSize { .. }));
+    close(first(&res, 0.0, cmd), 0.5, 0.0);
+    let nan = |s: &Status| matches!(s, Status::ServoError(ServoErrorReason::NonFinite));
+    close(first(&res, 0.0, nan), 1.0, 0.0);
+    let stale = |s: &Status| matches!(s, Status::ServoError(ServoErrorReason::StaleFeedback));
+    close(first(&res, 0.0, stale), 1.52, 0.002);
+    let rejected = |s: &Status| matches!(s, Status::CmdError(CmdErrorReason::LawRejected));
+    close(first(&res, 1.9, rejected), 2.0, 0.0);
+    assert!(res
+        .log
+        .rows
+        .iter()
+        .all(|r| res.log.law_name(r.law) == "pd_gravity"));
+    let silent = |s: &Status| matches!(s, Status::ServoError(ServoErrorReason::Stale));
+    close(first(&res, 2.5, silent), 3.0, 0.03);
+    let ok = |s: &Status| matches!(s, Status::Executing | Status::ReadyNxtPt);
+    assert!(
+        first(&res, 1.003, ok).is_some_and(|t| t < 1.01),
+        "recovers after the NaN"
+    );
+}
