@@ -1,0 +1,91 @@
+//! Closed-loop Cartesian and force runs on the PUMA 560 (6 joints: J is square, so
+//! every world-space law binds with diag[n] = diag[6] gains).
+
+use servolaw_runtime::scenario::run::{run, RunOptions, RunResult};
+use servolaw_runtime::scenario::spec::Values;
+use servolaw_runtime::scenario::{load, Scenario};
+
+fn go(sc: &Scenario) -> RunResult {
+    run(sc, &RunOptions::default(), &mut |_, _| {}).unwrap_or_else(|e| panic!("{}: {e}", sc.name))
+}
+
+/// Operational-space motion control decouples the task axes through Λ, leaving
+/// ë + Kv ė + Kp e = 0 (ω = 20 rad/s) driven by model terms a few cycles old and the
+/// interpolation of 10 ms points. The path's accelerations are about 1 m/s², whose
+/// unmodelled share over a few milliseconds is micrometres: a millimetre bound is
+/// generous and still far below what a bare PD at these gains would give.
+#[test]
+fn operational_space_tracks_the_cartesian_path_within_a_millimetre() {
+    let res = go(&load("cartesian_tracking").unwrap());
+    let t = &res.summary.tracking;
+    assert!(t.cart_max_m.unwrap() < 1e-3, "{t:?}");
+    assert!(t.cart_rms_m.unwrap() < 0.5e-3, "{t:?}");
+}
+
+/// The wall pushes back with the force the arm applies; with the force axis
+/// selected by S the law's steady state makes f_x = f_d (the proportional force
+/// term balances exactly when g is compensated or absent, the integral term removes
+/// what is left). Bar: within 5 % of f_d at every cycle while sliding, once the
+/// impact transient is over (from 1 s to 2.8 s; the slide runs from 0.5 s to 2.9 s).
+fn regulates(law: &str, gains: &[(&str, Values)]) {
+    let mut sc = load("force_regulation").unwrap();
+    sc.law.name = law.into();
+    sc.law.gains = gains
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
+    let res = go(&sc);
+    let f = res.summary.force.as_ref().expect("a regulated force");
+    assert_eq!(f.target_n, 10.0);
+    let mut moved = 0.0_f64;
+    for r in res.log.rows.iter().filter(|r| (1.0..2.8).contains(&r.t)) {
+        assert!(
+            (r.force[2] - 10.0).abs() <= 0.5,
+            "{law}: {} N at t = {}",
+            r.force[2],
+            r.t
+        );
+        moved = moved.max(r.p[0] - res.log.rows[0].p[0]);
+    }
+    assert!(moved > 0.05, "{law}: slid only {moved} m along the wall");
+}
+
+fn v(x: [f64; 6]) -> Values {
+    Values::Vector(x.to_vec())
+}
+
+#[test]
+fn operational_space_regulates_force_on_the_wall() {
+    let g = [
+        ("Kp", Values::Scalar(400.0)),
+        ("Kv", Values::Scalar(40.0)),
+        ("Kpf", Values::Scalar(1.0)),
+        ("Kvf", Values::Scalar(0.0)),
+    ];
+    regulates("operational_space", &g);
+}
+
+#[test]
+fn hybrid_jt_regulates_force_on_the_wall() {
+    let g = [
+        ("Kp", v([3000.0, 3000.0, 3000.0, 5.0, 5.0, 5.0])),
+        ("Kv", v([100.0, 100.0, 100.0, 0.03, 0.03, 0.03])),
+        ("Ki", Values::Scalar(0.0)),
+        ("Kpf", Values::Scalar(0.5)),
+        ("Kvf", Values::Scalar(0.0)),
+        ("Kif", Values::Scalar(5.0)),
+    ];
+    regulates("hybrid_jt", &g);
+}
+
+#[test]
+fn hybrid_regulates_force_on_the_wall() {
+    let g = [
+        ("Kp", v([800.0, 800.0, 800.0, 5.0, 5.0, 5.0])),
+        ("Kv", v([40.0, 40.0, 40.0, 0.03, 0.03, 0.03])),
+        ("Ki", Values::Scalar(0.0)),
+        ("Kpf", Values::Scalar(0.5)),
+        ("Kif", Values::Scalar(5.0)),
+    ];
+    regulates("hybrid", &g);
+}
