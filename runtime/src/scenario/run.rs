@@ -15,8 +15,10 @@
 
 use super::log::{Log, Row};
 use super::primitive::{Change, LawSpace, Primitive};
-use super::spec::{Action, Scenario};
+use super::spec::{Action, Profile, Scenario};
 use super::summary::{self, EventRecord, ForceTarget, Summary, SwapRecord};
+use super::trajectory::Trajectory;
+use crate::interfaces::{Cz, OpAlgorithm, OperatorCommand, OperatorData, Source};
 use crate::servo::{Backend, Event, ServoConfig, ServoLevel};
 use crate::sim::{Plant, Push};
 use crate::status::Status;
@@ -156,6 +158,9 @@ pub fn run(
     }
     let mut lp = Loop::new(sc, robot, servo, primitive, &law_name, duration)?;
     lp.limit = reflex_limit(&compiled);
+    if let Some(op) = &sc.operator {
+        lp.operator = Some(operator(&mut lp.servo, op, &law_name)?);
+    }
     let cycles = lp.cycles;
     for k in 0..cycles {
         if !lp.cycle(k)? {
@@ -197,6 +202,8 @@ struct Loop {
     limit: Option<Vec<f64>>,
     reflex_cycle: Option<usize>,
     sink: Vec<Event>,
+    /// The operator's recorded path (offsets in the law's space), if any.
+    operator: Option<Trajectory>,
 }
 
 impl Loop {
@@ -290,6 +297,7 @@ impl Loop {
             limit: None,
             reflex_cycle: None,
             sink: Vec::new(),
+            operator: None,
             scenario: sc.clone(),
             robot,
         })
@@ -316,6 +324,7 @@ impl Loop {
             self.servo.clear_servo_error();
             self.note(t, "clear", "Primitive cleared the servo error");
         }
+        self.operator_data(t);
         let (q, qd) = self.sensed(t);
         let fresh = t >= self.stale_until;
         let w = self.plant.wrench();
@@ -340,6 +349,21 @@ impl Loop {
             return Ok(false);
         }
         Ok(true)
+    }
+
+    /// Hands this cycle's operator device data to the servo level.
+    fn operator_data(&mut self, t: f64) {
+        let Some(op) = &self.operator else { return };
+        let s = op.eval(t);
+        let data = OperatorData {
+            f_o: vec![0.0; s.p.len()],
+            z_o: s.p,
+            z_o_dot: s.v,
+            z_o_ddot: s.a,
+        };
+        if let Err(e) = self.servo.set_operator_data(&data) {
+            self.note(t, "operator", format!("device data refused: {e}"));
+        }
     }
 
     /// The joint sample, corrupted while a feedback fault lasts.
@@ -531,9 +555,21 @@ impl Loop {
 
     fn record(&mut self, t: f64, tau: &[f64], status: Status, law: &str, saturated: bool) {
         let law = self.log.law_index(law);
-        let p_ref = self.primitive.reference_position(t);
+        let mut p_ref = self.primitive.reference_position(t);
         let joint = self.primitive.joint_path();
-        let zd = self.primitive.reference(t).p.clone();
+        let mut zd = self.primitive.reference(t).p.clone();
+        if let Some(op) = &self.operator {
+            // Shared rate: the servo follows z_d + ∫ż_o, the operator's offset.
+            let o = op.eval(t).p;
+            for (z, o) in zd.iter_mut().zip(&o) {
+                *z += o;
+            }
+            if let (Some(p), false) = (p_ref.as_mut(), joint) {
+                for (z, o) in p.iter_mut().zip(&o) {
+                    *z += o;
+                }
+            }
+        }
         let pose = self.plant.ee_pose();
         let p = [pose.p.x, pose.p.y, pose.p.z];
         let w = self.plant.wrench();
@@ -585,6 +621,48 @@ impl Loop {
             reflex_cycle: self.reflex_cycle,
         }
     }
+}
+
+/// Sets the operator's command (shared rate, Primitive's gains and law) and
+/// returns the operator's path. Samples are offsets from the start in the law's space.
+fn operator(
+    servo: &mut ServoLevel,
+    op: &super::spec::OperatorSpec,
+    law: &str,
+) -> Result<Trajectory, String> {
+    let mode = match op.mode.as_str() {
+        "shared_rate" => OpAlgorithm::SharedRate {
+            gains_from: Source::Primitive,
+        },
+        other => {
+            return Err(format!(
+                "operator.mode `{other}`: `sim` plays back shared_rate"
+            ))
+        }
+    };
+    let dim = servo.dim();
+    let c_o = if dim == 6 { Cz::World } else { Cz::Joint };
+    let cmd = OperatorCommand {
+        c_o,
+        r_o: None,
+        gains: Default::default(),
+        s: None,
+        sp: None,
+        op_algorithm: mode,
+        op_law: law.to_string(),
+    };
+    servo
+        .set_operator(&cmd)
+        .map_err(|e| format!("operator command refused: {e}"))?;
+    let pts: Vec<(f64, Vec<f64>)> = op.samples.iter().map(|p| (p.t, p.z.clone())).collect();
+    let tr = Trajectory::new(&pts, Profile::Quintic).map_err(|e| format!("operator: {e}"))?;
+    if tr.dim() != dim {
+        return Err(format!(
+            "operator samples need {dim} values, have {}",
+            tr.dim()
+        ));
+    }
+    Ok(tr)
 }
 
 /// Swaps are requested this many cycles before they take over.
