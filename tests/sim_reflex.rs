@@ -43,13 +43,13 @@ fn reflex_switches_within_one_cycle_of_the_limit_and_stays() {
         off(&rows[k - 1].tau, &before) > 1.0,
         "still servoing before the trip"
     );
-    for j in k + 1..rows.len() {
+    for (j, row) in rows.iter().enumerate().skip(k + 1) {
         let want = accommodation(&mut dynamics, j);
         let scale = want.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         assert!(
-            off(&rows[j].tau, &want) <= 1e-9 + 0.05 * scale,
+            off(&row.tau, &want) <= 1e-9 + 0.05 * scale,
             "cycle {j}: τ {:?} vs −Kpf Jᵀ f_x {want:?}",
-            rows[j].tau
+            row.tau
         );
     }
 }

@@ -21,7 +21,10 @@ fn a_cycle_that_overruns_is_counted_as_a_miss() {
         }
         true
     });
-    assert!(stats.misses >= 1, "the 4 ms cycle must miss its 1 ms deadline");
+    assert!(
+        stats.misses >= 1,
+        "the 4 ms cycle must miss its 1 ms deadline"
+    );
     assert!(stats.cycle_time.max_ns() >= 4_000_000);
     assert!(!stats.safe_stopped);
 }

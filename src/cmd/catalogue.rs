@@ -130,7 +130,7 @@ fn render(entries: &[Entry]) -> String {
             .builds
             .iter()
             .find_map(|(_, b)| b.as_ref().ok())
-            .map_or("?".to_string(), |c| space_name(c));
+            .map_or("?".to_string(), space_name);
         let cell = |n: usize| {
             e.builds
                 .iter()
