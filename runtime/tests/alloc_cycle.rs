@@ -7,46 +7,11 @@
 mod util;
 
 use servolaw_runtime::world_model::feed::Sample;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use util::*;
 
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-struct Counting;
-
-// SAFETY: forwards every call unchanged to the system allocator; the counting
-// touches only const-initialised thread-locals, which never allocate.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        // SAFETY: same contract as our caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as our caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        // SAFETY: same contract as our caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-fn note() {
-    let _ = ARMED.try_with(|a| {
-        if a.get() {
-            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        }
-    });
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::allocations;
 
 /// Runs 2000 closed-loop cycles of `law` and counts allocations inside `step`.
 fn count_steps(law_name: &str, world: bool) -> u64 {
@@ -76,12 +41,8 @@ fn count_steps(law_name: &str, world: bool) -> u64 {
             tau_theta: None,
             fresh: true,
         };
-        COUNT.with(|c| c.set(0));
-        ARMED.with(|a| a.set(true));
         let mut tau = [0.0; 7];
-        tau.copy_from_slice(&s.step(t, &smp).tau);
-        ARMED.with(|a| a.set(false));
-        let n = COUNT.with(|c| c.get());
+        let n = allocations(|| tau.copy_from_slice(&s.step(t, &smp).tau));
         if k >= 2 {
             total += n;
         }
