@@ -123,3 +123,32 @@ fn each_branch_of_an_if_is_costed_and_both_run() {
     assert_eq!((c.report.total.mul, c.report.total.add), (12, 5));
     assert_eq!((c.report.total.select, c.report.total.sqrt), (3, 1));
 }
+
+/// The note's 6-DOF operational-space law takes about 0.6 ms on the MC68020 profile, so
+/// declaring a 0.5 ms budget there must stop the compile with E0100 at the budget line.
+#[test]
+fn operational_space_does_not_fit_half_a_millisecond_on_the_mc68020() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../algorithms/operational_space.law"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let tight = text.replace("budget 400 flops;", "budget 0.5 ms on mc68020;");
+    assert_ne!(tight, text, "the law declares its budget as expected");
+    let src = Sources::new("operational_space.law", &tight, &[]);
+    let err = compile(&src, &Options::default()).unwrap_err();
+    let d = err
+        .iter()
+        .find(|d| d.code == "E0100")
+        .expect("a budget error");
+    let (line, _) = src.map.line_col(d.primary.span.file, d.primary.span.start);
+    let budget_line = tight
+        .lines()
+        .position(|l| l.contains("budget 0.5 ms"))
+        .unwrap()
+        + 1;
+    assert_eq!(line, budget_line);
+    // The same law with 0.7 ms fits.
+    let roomy = text.replace("budget 400 flops;", "budget 0.7 ms on mc68020;");
+    assert!(compile(&Sources::new("os.law", &roomy, &[]), &Options::default()).is_ok());
+}
