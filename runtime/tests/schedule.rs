@@ -44,15 +44,17 @@ fn safe_stop_ends_the_loop_after_the_configured_misses() {
 
 #[test]
 fn the_body_can_end_the_run_and_release_times_advance_by_the_period() {
+    // The body counts its own calls: on a loaded machine the loop may skip deadlines,
+    // so the cycle number `k` is not a call count.
     let mut times = Vec::new();
-    let stats = run_realtime(rt(MissReaction::Ignore), 100, |k, t| {
+    let stats = run_realtime(rt(MissReaction::Ignore), 1_000, |_, t| {
         times.push(t);
-        k < 9
+        times.len() < 10
     });
     assert_eq!(stats.cycles, 10);
     assert_eq!(stats.misses, 0, "Ignore reports no misses");
-    // Release times are scheduled, not measured: multiples of the period unless a
-    // late cycle made the loop skip deadlines.
+    // Release times are scheduled, not measured: multiples of the period apart
+    // (more than one when a late cycle made the loop skip deadlines).
     for w in times.windows(2) {
         let steps = ((w[1] - w[0]) / 1e-3).round();
         assert!(steps >= 1.0 && ((w[1] - w[0]) - steps * 1e-3).abs() < 1e-9);
