@@ -11,7 +11,7 @@
 
 pub mod aba;
 
-use crate::world_model::dynamics::check;
+use crate::world_model::dynamics::{check, check_len};
 use crate::world_model::spatial::{Force, Inertia, Pose};
 use crate::world_model::{Chain, ModelError, Robot};
 use aba::Aba;
@@ -177,13 +177,7 @@ impl Plant {
             chain.inertia[b] = chain.inertia[b].add(&ine);
         }
         if let Some(m) = &options.motors {
-            if m.len() != n {
-                return Err(ModelError::WrongLength {
-                    what: "motors",
-                    expected: n,
-                    found: m.len(),
-                });
-            }
+            check_len("motors", m, n)?;
             if m.iter().any(|m| {
                 m.r <= 0.0 || m.r.is_nan() || m.l < 0.0 || !m.kt.is_finite() || !m.n.is_finite()
             }) {
@@ -504,13 +498,7 @@ impl Plant {
         check("q", q, n)?;
         check("qd", qd, n)?;
         check("tau", tau, n)?;
-        if qdd.len() != n {
-            return Err(ModelError::WrongLength {
-                what: "qdd",
-                expected: n,
-                found: qdd.len(),
-            });
-        }
+        check_len("qdd", qdd, n)?;
         for f in self.fext.iter_mut() {
             *f = Force::zero();
         }

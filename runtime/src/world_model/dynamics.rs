@@ -52,15 +52,21 @@ impl std::error::Error for ModelError {}
 
 /// Checks a joint-space input's length and finiteness.
 pub(crate) fn check(what: &'static str, x: &[f64], n: usize) -> Result<(), ModelError> {
+    check_len(what, x, n)?;
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(ModelError::NonFinite(what));
+    }
+    Ok(())
+}
+
+/// Checks a buffer's length only (an output buffer may hold anything before it is written).
+pub(crate) fn check_len<T>(what: &'static str, x: &[T], n: usize) -> Result<(), ModelError> {
     if x.len() != n {
         return Err(ModelError::WrongLength {
             what,
             expected: n,
             found: x.len(),
         });
-    }
-    if x.iter().any(|v| !v.is_finite()) {
-        return Err(ModelError::NonFinite(what));
     }
     Ok(())
 }
@@ -443,13 +449,7 @@ impl Dynamics {
         check("q", q, n)?;
         check("qd", qd, n)?;
         check("qdd", qdd, n)?;
-        if tau.len() != n {
-            return Err(ModelError::WrongLength {
-                what: "tau",
-                expected: n,
-                found: tau.len(),
-            });
-        }
+        check_len("tau", tau, n)?;
         let c = &self.chain;
         c.kinematics(q, &mut self.local, &mut self.world);
         c.rnea(
@@ -482,13 +482,7 @@ impl Dynamics {
     pub fn forward_dynamics(&mut self, tau: &[f64], qdd: &mut [f64]) -> Result<(), ModelError> {
         let n = self.n();
         check("tau", tau, n)?;
-        if qdd.len() != n {
-            return Err(ModelError::WrongLength {
-                what: "qdd",
-                expected: n,
-                found: qdd.len(),
-            });
-        }
+        check_len("qdd", qdd, n)?;
         self.factor_m()?;
         for i in 0..n {
             qdd[i] = tau[i] - self.terms.b[i] - self.terms.g[i];

@@ -6,7 +6,7 @@
 //! Every method works on the terms of the last [`Dynamics::update`] and writes into
 //! buffers sized when the engine was built.
 
-use super::dynamics::{check, Dynamics, ModelError, TaskTerms};
+use super::dynamics::{check, check_len, Dynamics, ModelError, TaskTerms};
 use super::linalg;
 use nalgebra::{DMatrix, Matrix6, Vector3, Vector6};
 
@@ -177,13 +177,7 @@ impl Dynamics {
         tau: &mut [f64],
     ) -> Result<(), ModelError> {
         let n = self.n();
-        if tau.len() != n {
-            return Err(ModelError::WrongLength {
-                what: "tau",
-                expected: n,
-                found: tau.len(),
-            });
-        }
+        check_len("tau", tau, n)?;
         let f = obstacle_force(&self.terms.ee.p, obstacle, eta, rho0);
         let lambda = self.lambda()?;
         let w = lambda * Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0);
@@ -198,13 +192,7 @@ impl Dynamics {
     /// projected as Nᵀτ₀ so that it does not accelerate the end effector.
     pub fn joint_limit_avoidance(&mut self, gain: f64, tau: &mut [f64]) -> Result<(), ModelError> {
         let n = self.n();
-        if tau.len() != n {
-            return Err(ModelError::WrongLength {
-                what: "tau",
-                expected: n,
-                found: tau.len(),
-            });
-        }
+        check_len("tau", tau, n)?;
         for (i, j) in self.robot.joints.iter().enumerate() {
             let half = 0.5 * (j.upper - j.lower);
             self.task.y[i] = if half.is_finite() && half > 0.0 {
