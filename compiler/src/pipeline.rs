@@ -31,11 +31,13 @@ pub struct Compiled {
     pub warnings: Vec<Diagnostic>,
 }
 
-/// A law's sources: the law file (id 0) and the library files after it.
+/// A law's sources: the law file (id 0) and the library files after it, parsed once
+/// when the sources are made so that compiling again does not parse them again.
 pub struct Sources {
     pub map: SourceMap,
     pub law: FileId,
     pub library: Vec<FileId>,
+    parsed: servolaw_lang::Library,
 }
 
 impl Sources {
@@ -43,15 +45,21 @@ impl Sources {
     pub fn new(name: &str, text: &str, library: &[(&str, &str)]) -> Sources {
         let mut map = SourceMap::new();
         let law = map.add(name, text);
-        let library = library.iter().map(|(n, t)| map.add(*n, *t)).collect();
-        Sources { map, law, library }
+        let library: Vec<FileId> = library.iter().map(|(n, t)| map.add(*n, *t)).collect();
+        let parsed = servolaw_lang::Library::parse(&map, &library);
+        Sources {
+            map,
+            law,
+            library,
+            parsed,
+        }
     }
 }
 
 /// Compiles the law of `sources`. The error list holds every error diagnostic
 /// (and the warnings found before them).
 pub fn compile(sources: &Sources, options: &Options) -> Result<Compiled, Vec<Diagnostic>> {
-    let checked = servolaw_lang::check(&sources.map, sources.law, &sources.library, options);
+    let checked = servolaw_lang::check_with(&sources.map, sources.law, &sources.parsed, options);
     let (law, diagnostics) = (checked.law, checked.diagnostics);
     let Some(law) = law else {
         let mut diags = diagnostics;

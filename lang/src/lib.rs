@@ -51,6 +51,35 @@ pub fn check(
     check::run(map, law, library, options)
 }
 
+/// Library files parsed once, so many laws can be checked against them without
+/// parsing the library again (the stdlib is most of the text a compile reads).
+#[derive(Clone, Debug, Default)]
+pub struct Library {
+    files: Vec<(span::FileId, (ast::File, Vec<diagnostic::Diagnostic>))>,
+}
+
+impl Library {
+    /// Parses `files` of `map`.
+    pub fn parse(map: &span::SourceMap, files: &[span::FileId]) -> Library {
+        let files = files
+            .iter()
+            .filter(|f| map.files().get(f.0 as usize).is_some())
+            .map(|&f| (f, parser::parse_file(map, f)))
+            .collect();
+        Library { files }
+    }
+}
+
+/// [`check`] against a library parsed beforehand with [`Library::parse`] on the same `map`.
+pub fn check_with(
+    map: &span::SourceMap,
+    law: span::FileId,
+    library: &Library,
+    options: &Options,
+) -> Checked {
+    check::run_with(map, law, library, options)
+}
+
 /// Parses one file into its syntax tree, with the syntax errors found.
 pub fn parse(
     map: &span::SourceMap,

@@ -43,6 +43,20 @@ fn new_module() -> Result<JITModule, InternalError> {
     flags
         .set("use_colocated_libcalls", "false")
         .map_err(|e| internal("use_colocated_libcalls", e))?;
+    // Cranelift's own verifier checks our translation; it runs in debug and test builds
+    // (where the differential tests exercise every translation path) and is skipped in
+    // release builds, where it is about a quarter of the compile time (DESIGN §7). The
+    // IR is always checked by `crate::verify` before translation.
+    flags
+        .set(
+            "enable_verifier",
+            if cfg!(debug_assertions) {
+                "true"
+            } else {
+                "false"
+            },
+        )
+        .map_err(|e| internal("enable_verifier", e))?;
     let isa = cranelift_native::builder()
         .map_err(|e| internal("host ISA", e))?
         .finish(settings::Flags::new(flags))

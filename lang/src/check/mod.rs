@@ -126,16 +126,34 @@ pub fn run(map: &SourceMap, law: FileId, library: &[FileId], options: &Options) 
             diagnostics: Vec::new(),
         };
     }
+    run_with(map, law, &crate::Library::parse(map, library), options)
+}
+
+/// [`run`] with the library files already parsed.
+pub fn run_with(
+    map: &SourceMap,
+    law: FileId,
+    library: &crate::Library,
+    options: &Options,
+) -> Checked {
+    if map.files().get(law.0 as usize).is_none() {
+        return Checked {
+            law: None,
+            diagnostics: Vec::new(),
+        };
+    }
     let (file, mut diags) = crate::parser::parse_file(map, law);
-    let libs: Vec<(ast::File, Vec<Diagnostic>)> = library
+    // A library file being checked itself is not also in scope as the library.
+    let libs: Vec<&(ast::File, Vec<Diagnostic>)> = library
+        .files
         .iter()
-        .filter(|&&f| f != law)
-        .filter(|&&f| {
+        .filter(|(f, _)| *f != law)
+        .filter(|(f, _)| {
             map.files()
                 .get(f.0 as usize)
                 .is_some_and(|lf| lf.text != map.file(law).text)
         })
-        .map(|&f| crate::parser::parse_file(map, f))
+        .map(|(_, parsed)| parsed)
         .collect();
     let mut cx = Cx {
         map,
@@ -148,7 +166,7 @@ pub fn run(map: &SourceMap, law: FileId, library: &[FileId], options: &Options) 
         memo: HashMap::new(),
         call_depth: 0,
     };
-    for (lib, lib_diags) in &libs {
+    for (lib, lib_diags) in libs {
         diags.extend(lib_diags.iter().cloned());
         cx.collect_fns(lib);
     }
