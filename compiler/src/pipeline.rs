@@ -121,16 +121,9 @@ fn interface_words(law: &CheckedLaw) -> InterfaceWords {
     let mut w = InterfaceWords::default();
     for port in &law.ports {
         let words = port.ty.shape.words();
-        let class = match port.class {
-            PortClass::In => "in",
-            PortClass::Gain => "gain",
-            PortClass::Feedback => "feedback",
-            PortClass::Model => "model",
-            PortClass::Param => "param",
-            PortClass::State => "state",
-            PortClass::Out => "out",
-        };
-        *w.per_class.entry(class.to_string()).or_default() += words;
+        *w.per_class
+            .entry(port.class.keyword().to_string())
+            .or_default() += words;
         match port.class {
             PortClass::In | PortClass::Gain => w.planning_to_execution += words,
             PortClass::Feedback => {

@@ -117,6 +117,21 @@ pub enum PortClass {
     Out,
 }
 
+impl PortClass {
+    /// The keyword that declares a port of this class (`in`, `gain`, …).
+    pub fn keyword(self) -> &'static str {
+        match self {
+            PortClass::In => "in",
+            PortClass::Gain => "gain",
+            PortClass::Feedback => "feedback",
+            PortClass::Model => "model",
+            PortClass::Param => "param",
+            PortClass::State => "state",
+            PortClass::Out => "out",
+        }
+    }
+}
+
 /// `/// doc` `CLASS name, name : TYPE [= init];`
 #[derive(Clone, Debug, PartialEq)]
 pub struct PortDecl {

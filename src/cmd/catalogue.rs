@@ -7,7 +7,6 @@
 //! differs from what would be printed, so CI keeps `docs/algorithms.md` current.
 
 use super::common::{read_law, sources};
-use super::ports::class_name;
 use servolaw_compiler::counts::OpCounts;
 use servolaw_compiler::pipeline::{compile, Compiled, Options};
 use servolaw_compiler::target::{estimate, Target};
@@ -207,7 +206,7 @@ fn section(s: &mut String, e: &Entry) {
             s,
             "| `{}` | {} | `{}` | {doc} |",
             p.name,
-            class_name(p.class),
+            p.class.keyword(),
             p.ty
         );
     }

@@ -29,7 +29,7 @@ pub fn run(args: Args) -> ExitCode {
     let law = &compiled.law;
     if args.format == Format::Text {
         for p in &law.ports {
-            println!("{:<10} {:<14} {}", class_name(p.class), p.name, p.ty);
+            println!("{:<10} {:<14} {}", p.class.keyword(), p.name, p.ty);
         }
         return ExitCode::SUCCESS;
     }
@@ -39,7 +39,7 @@ pub fn run(args: Args) -> ExitCode {
         .map(|p| {
             json!({
                 "name": p.name,
-                "class": class_name(p.class),
+                "class": p.class.keyword(),
                 "shape": shape_json(&p.ty.shape),
                 "space": { "rows": p.ty.rows, "cols": p.ty.cols },
                 "doc": p.doc,
@@ -48,19 +48,6 @@ pub fn run(args: Args) -> ExitCode {
         .collect();
     print_json(&json!({ "law": law.name, "ports": ports }));
     ExitCode::SUCCESS
-}
-
-pub fn class_name(c: servolaw_lang::ast::PortClass) -> &'static str {
-    use servolaw_lang::ast::PortClass::*;
-    match c {
-        In => "in",
-        Gain => "gain",
-        Feedback => "feedback",
-        Model => "model",
-        Param => "param",
-        State => "state",
-        Out => "out",
-    }
 }
 
 /// `{"kind", "rows", "cols", "blocks"}` as `servolaw ports` documents it.

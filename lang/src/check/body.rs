@@ -180,7 +180,7 @@ impl Cx<'_> {
                     format!(
                         "cannot assign to `{}`: it is a `{}` port, an input",
                         target.name,
-                        super::ports::class_word(class)
+                        class.keyword()
                     ),
                     target.span,
                 )

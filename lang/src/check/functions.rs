@@ -290,10 +290,7 @@ impl Cx<'_> {
                     "a function may declare only `state`",
                     decl.class_span,
                 )
-                .with_label(format!(
-                    "`{}` in a function",
-                    super::ports::class_word(decl.class)
-                ))
+                .with_label(format!("`{}` in a function", decl.class.keyword()))
                 .with_help("pass the value as a parameter instead"),
             );
             return;

@@ -9,19 +9,6 @@ use crate::diagnostic::Diagnostic;
 use crate::types::{Shape, Ty};
 use crate::vocab;
 
-/// The keyword of a port class.
-pub fn class_word(class: PortClass) -> &'static str {
-    match class {
-        PortClass::In => "in",
-        PortClass::Gain => "gain",
-        PortClass::Feedback => "feedback",
-        PortClass::Model => "model",
-        PortClass::Param => "param",
-        PortClass::State => "state",
-        PortClass::Out => "out",
-    }
-}
-
 /// A constant value: a number, or rows of numbers from a literal.
 enum Const {
     Scalar(f64),
@@ -109,7 +96,7 @@ impl Cx<'_> {
                 format!("`{}` is not a name of the port vocabulary", name.name),
                 name.span,
             )
-            .with_label(format!("unknown {} port", class_word(decl.class)))
+            .with_label(format!("unknown {} port", decl.class.keyword()))
             .with_note("the runtime binds ports by name; only `param` and `state` ports may have other names");
             self.error(suggest(d, &name.name, vocab::all_names()));
             return None;
@@ -118,12 +105,12 @@ impl Cx<'_> {
             self.error(
                 Diagnostic::error(
                     "E0021",
-                    format!("`{}` is a `{}` port", name.name, class_word(entry.class)),
+                    format!("`{}` is a `{}` port", name.name, entry.class.keyword()),
                     decl.class_span,
                 )
-                .with_label(format!("declared as `{}`", class_word(decl.class)))
+                .with_label(format!("declared as `{}`", decl.class.keyword()))
                 .with_secondary(name.span, "this vocabulary name")
-                .with_help(format!("declare it with `{}`", class_word(entry.class))),
+                .with_help(format!("declare it with `{}`", entry.class.keyword())),
             );
             return None;
         }
@@ -183,7 +170,7 @@ impl Cx<'_> {
                 self.error(
                     Diagnostic::error(
                         "E0026",
-                        format!("a `{}` port takes no initial value", class_word(decl.class)),
+                        format!("a `{}` port takes no initial value", decl.class.keyword()),
                         e.span,
                     )
                     .with_label("remove this value")
@@ -197,7 +184,7 @@ impl Cx<'_> {
                         "E0024",
                         format!(
                             "`{}` port `{}` needs an initial value",
-                            class_word(decl.class),
+                            decl.class.keyword(),
                             name.name
                         ),
                         name.span,
@@ -205,7 +192,7 @@ impl Cx<'_> {
                     .with_label("no `= value`")
                     .with_help(format!(
                         "write e.g. `{} {} : {} = 0;`",
-                        class_word(decl.class),
+                        decl.class.keyword(),
                         name.name,
                         ty.shape
                     )),
