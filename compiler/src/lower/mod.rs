@@ -305,27 +305,27 @@ impl<'a> Lowerer<'a> {
                 doc,
                 value,
                 span,
-            } => {
-                let v = self.assigned(value, doc, *span);
-                let p = &self.law.ports[port.0 as usize];
-                let (shape, elem) = (p.ty.shape.clone(), p.ty.elem);
-                let offset = self.port_offset[port.0 as usize];
-                self.store_shaped(Buffer::Output, offset, &shape, &v, elem);
-                self.record_named(p.name.clone(), &shape, &v);
             }
-            TStmt::AssignState {
+            | TStmt::AssignState {
                 port,
                 doc,
                 value,
                 span,
             } => {
                 let v = self.assigned(value, doc, *span);
-                let p = &self.law.ports[port.0 as usize];
-                let shape = p.ty.shape.clone();
-                let offset = self.port_offset[port.0 as usize];
-                self.record_named(p.name.clone(), &shape, &v);
-                self.port_value[port.0 as usize] = Some(v.clone());
-                self.deferred_store(offset, shape, v);
+                let i = port.0 as usize;
+                let p = &self.law.ports[i];
+                let (shape, elem, offset) = (p.ty.shape.clone(), p.ty.elem, self.port_offset[i]);
+                let name = p.name.clone();
+                if matches!(stmt, TStmt::AssignOut { .. }) {
+                    self.store_shaped(Buffer::Output, offset, &shape, &v, elem);
+                    self.record_named(name, &shape, &v);
+                } else {
+                    self.record_named(name, &shape, &v);
+                    // State is stored once, at the end of the cycle; later reads see `v`.
+                    self.port_value[i] = Some(v.clone());
+                    self.deferred_store(offset, shape, v);
+                }
             }
             TStmt::AssignFnState { state, value, .. } => {
                 let v = self.expr(value);
