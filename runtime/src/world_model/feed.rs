@@ -28,7 +28,7 @@
 //! model update. Nothing here allocates after [`Feed::new`].
 
 use super::{Chain, Dynamics, Pose, Robot};
-use nalgebra::{Matrix3, Matrix6xX, Rotation3};
+use nalgebra::{Matrix3, Matrix6xX};
 use std::fmt;
 use std::ops::Range;
 
@@ -469,7 +469,7 @@ fn world_feedback(
     let ee = chain.ee_world(world);
     chain.jacobian(world, &ee, jac);
     let r0 = *r_ref.get_or_insert(ee.r);
-    let phi = Rotation3::from_matrix_unchecked(ee.r * r0.transpose()).scaled_axis();
+    let phi = super::spatial::rotation_vector(&(ee.r * r0.transpose()));
     for i in 0..3 {
         z[i] = ee.p[i];
         z[3 + i] = phi[i];

@@ -122,6 +122,28 @@ impl Pose {
     }
 }
 
+/// The rotation vector θ·axis (|θ| ≤ π) of a rotation matrix: SO(3)'s log map.
+///
+/// Computed through the unit quaternion (Shepperd's method in nalgebra) and
+/// `atan2`, so it stays finite and accurate for every input: at the identity,
+/// where `acos((tr R − 1)/2)` of a trace rounded just above 3 is NaN (what
+/// `Rotation3::scaled_axis` computes), and near π, where sin θ vanishes.
+pub fn rotation_vector(r: &Matrix3<f64>) -> Vector3<f64> {
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*r));
+    // q and −q are the same rotation; take w ≥ 0 so that θ = 2·atan2(|v|, w) ≤ π.
+    let (w, v) = if q.w < 0.0 {
+        (-q.w, -q.imag())
+    } else {
+        (q.w, q.imag())
+    };
+    let s = v.norm();
+    if s < 1e-12 {
+        // θ ≈ 2|v|/w to second order: the limit of the formula below.
+        return v * (2.0 / w.max(f64::MIN_POSITIVE));
+    }
+    v * (2.0 * s.atan2(w) / s)
+}
+
 /// A spatial motion vector (twist or spatial acceleration) in some frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Motion {
@@ -352,6 +374,41 @@ mod tests {
         let moved = ine.transformed(&pose);
         let expect = pose.r * ine.i_com() * pose.r.transpose();
         assert!((moved.i_com() - expect).abs().max() < 1e-14);
+    }
+
+    /// The log map inverts the exponential map over the whole range of angles,
+    /// and rounding noise about the identity gives a tiny finite vector, not NaN.
+    #[test]
+    fn rotation_vector_inverts_axis_angle() {
+        let axis = Vector3::new(0.3, -0.5, 0.8).normalize();
+        for theta in [
+            0.0,
+            1e-9,
+            1e-4,
+            0.3,
+            1.0,
+            2.5,
+            3.1,
+            std::f64::consts::PI - 1e-9,
+        ] {
+            let r = Rotation3::from_axis_angle(&Unit::new_normalize(axis), theta);
+            let phi = rotation_vector(r.matrix());
+            assert!((phi - axis * theta).norm() < 1e-9, "θ = {theta}: {phi:?}");
+        }
+        // b·aᵀ for b a tiny rotation away from a: the identity up to rounding, with
+        // a trace that often lands just above 3 (`scaled_axis` gives NaN for 26 of
+        // these 1000).
+        let small = Unit::new_normalize(Vector3::new(0.3, -0.5, 0.8));
+        for k in 0..1000 {
+            let kf = k as f64;
+            let a = Pose::from_xyz_rpy([0.0; 3], [0.7 + kf * 1e-3, -1.3 + kf * 7e-3, 2.9]).r;
+            let b = a * Rotation3::from_axis_angle(&small, 1e-10 * (1.0 + kf)).matrix();
+            let phi = rotation_vector(&(b * a.transpose()));
+            assert!(phi.iter().all(|x| x.is_finite()), "k = {k}: {phi:?}");
+            // a·d·aᵀ turns by the same angle about the axis a·n.
+            let err = (phi - a * small.into_inner() * 1e-10 * (1.0 + kf)).norm();
+            assert!(err < 1e-14, "k = {k}: error {err:e}");
+        }
     }
 
     /// The 6×6 forms agree with the 3-vector forms.
