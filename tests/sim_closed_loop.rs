@@ -52,44 +52,67 @@ fn computed_torque_tracks_a_1_rad_per_s_path_and_pd_does_worse() {
     );
 }
 
-/// A swap is blended over the servo's blend cycles, so the torque difference the
-/// swap itself causes must be no larger than the largest step of an ordinary
-/// cycle (one outside the first cycle and each swap's blend window).
-///
-/// Ignored: it fails today. At the first swap (pd_gravity → computed_torque) the
-/// bump is 0.41 N m against ordinary steps of at most 0.07 N m, and for the ~20
-/// blend cycles after it the torque alternates cycle to cycle (±1 N m on joints 1
-/// and 4) before settling: the blend, not the laws, makes the step. Reported to the
-/// servo level's owner; this test is the bar the issue sets.
-#[test]
-#[ignore = "servo level: the swap blend alternates for ~20 cycles (see doc)"]
-fn hot_swap_bumps_are_no_larger_than_ordinary_steps() {
-    let sc = load("hot_swap").unwrap();
-    let res = go(&sc, None);
-    assert_eq!(res.swap_cycles.len(), 2, "{:?}", res.summary.events);
-    let blend = 25;
-    let near_swap = |k: usize| {
+/// Largest per-cycle torque step inside and outside the swaps' blend windows.
+fn steps_near_and_away_from_swaps(res: &RunResult, window: usize) -> (f64, f64) {
+    let rows = &res.log.rows;
+    let near = |k: usize| {
         res.swap_cycles
             .iter()
-            .any(|(c, _)| k >= *c && k <= c + blend)
+            .any(|(c, _)| k >= *c && k <= c + window)
     };
-    let rows = &res.log.rows;
-    let mut ordinary = 0.0_f64;
+    let (mut during, mut ordinary) = (0.0_f64, 0.0_f64);
     for k in 2..rows.len() {
-        if near_swap(k) {
-            continue;
-        }
-        for (a, b) in rows[k].tau.iter().zip(&rows[k - 1].tau) {
-            ordinary = ordinary.max((a - b).abs());
+        let step = rows[k]
+            .tau
+            .iter()
+            .zip(&rows[k - 1].tau)
+            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        if near(k) {
+            during = during.max(step);
+        } else {
+            ordinary = ordinary.max(step);
         }
     }
-    for (c, s) in &res.swap_cycles {
-        assert!(
-            s.bump <= ordinary,
-            "swap at cycle {c}: bump {} > ordinary step {ordinary}",
-            s.bump
+    (during, ordinary)
+}
+
+/// A swap is blended over the blend cycles (the scenario's, or the servo's 20), so the torque
+/// difference the swap itself causes, and every step while the two laws blend,
+/// must be no larger than the largest step of an ordinary cycle (one outside the
+/// first cycle and each swap's blend window).
+///
+/// Regression: the law blending out used to read the new law's gains from the
+/// frame. In `hot_swap` that gave a bump of 0.41 N m against ordinary steps of
+/// 0.07; in the default (Cartesian PD → operational space on the Panda) PD read
+/// the operational-space Kv = 40 s⁻¹ as a torque gain and the wrist oscillated at
+/// the Nyquist rate, with steps of 88 N m.
+#[test]
+fn swap_bumps_and_blends_are_no_larger_than_ordinary_steps() {
+    for name in ["hot_swap", "default"] {
+        let sc = load(name).unwrap();
+        let res = go(&sc, None);
+        let expect = sc.events.len();
+        assert_eq!(
+            res.swap_cycles.len(),
+            expect,
+            "{name}: {:?}",
+            res.summary.events
         );
-        assert_eq!(rows[*c].law, res.log.law_index_of(&s.to));
+        let blend = sc.law.blend_cycles.unwrap_or(20) as usize;
+        let (during, ordinary) = steps_near_and_away_from_swaps(&res, blend + 5);
+        assert!(ordinary > 0.0, "{name}: the arm never moved");
+        for (c, s) in &res.swap_cycles {
+            assert!(
+                s.bump <= ordinary,
+                "{name}: swap at cycle {c}: bump {} > ordinary step {ordinary}",
+                s.bump
+            );
+            assert_eq!(res.log.rows[*c].law, res.log.law_index_of(&s.to));
+        }
+        assert!(
+            during <= ordinary,
+            "{name}: a blend step of {during} N m > ordinary step {ordinary}"
+        );
     }
 }
 

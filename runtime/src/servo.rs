@@ -320,6 +320,12 @@ impl ServoLevel {
         self.exec.law().name()
     }
 
+    /// The running law as Execution holds it: its layout and the input, state
+    /// and command words of the last cycle (for inspection and tests).
+    pub fn running(&self) -> &crate::execution::Loaded {
+        self.exec.law()
+    }
+
     /// Cycles in which a limit clamped the command.
     pub fn saturations(&self) -> u64 {
         self.exec.saturations()

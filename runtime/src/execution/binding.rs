@@ -3,7 +3,8 @@
 //!
 //! Every kernel input word comes from one of three buffers:
 //!
-//! - Planning's [`Frame`](crate::interfaces::Frame) for `in` and `gain` ports,
+//! - Planning's [`Frame`](crate::interfaces::Frame) for `in` and `gain` ports
+//!   ([`Source::Frame`] and [`Source::Gain`]),
 //!   found by name with [`FrameLayout::port`]. A frame field is a vector (or a
 //!   diagonal) of the frame dimension, so the kernel shape decides the words:
 //!   `vec[dim]` and `diag[dim]` take the field as it is; a `blockdiag` (S, S′)
@@ -30,8 +31,12 @@ use std::ops::Range;
 /// Which buffer a run of words is copied from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Source {
-    /// Planning's frame.
+    /// Planning's frame: an `in` port (setpoints, selection).
     Frame,
+    /// Planning's frame: a `gain` port. Read from the same words as
+    /// [`Source::Frame`], kept apart so that a law retiring during a blend can
+    /// hold its own gains while the frame already carries the new law's.
+    Gain,
     /// World Modeling feedback.
     Feedback,
     /// World Modeling model terms.
@@ -184,10 +189,15 @@ fn bind_frame(slot: &Slot, frame: FrameLayout, runs: &mut Vec<Run>) -> Result<()
         });
     }
     let base = frame.range(field).start;
+    let src = if slot.class == PortClass::Gain {
+        Source::Gain
+    } else {
+        Source::Frame
+    };
     for (k, (r, c)) in positions(&slot.shape).into_iter().enumerate() {
         if vector || r == c {
             let run = Run {
-                src: Source::Frame,
+                src,
                 from: base + r,
                 to: slot.offset as usize + k,
                 len: 1,

@@ -14,7 +14,12 @@
 //! its state is reset to its initial value, state variables whose name and
 //! size match the old law's are carried over, and the output is **blended**
 //! linearly from the old law's to the new one's over `blend_cycles` cycles
-//! (both laws run during the blend). Blending was chosen over initialising the
+//! (both laws run during the blend). While it blends out, the old law holds
+//! the `gain` inputs of its own last cycle: the frame already carries the new
+//! law's gains, which mean something else to it (the operational-space law's
+//! Kv is an acceleration gain, 40 s⁻¹; read by Cartesian PD as a torque gain it
+//! makes the Panda's wrist oscillate at the Nyquist rate). Setpoints, feedback
+//! and model terms stay live for both. Blending was chosen over initialising the
 //! new law's integrators to match the old output because it works for any
 //! pair of laws, whatever their state means. After the blend the old law is
 //! sent to the worker thread to be dropped there (dropping a JIT kernel frees
@@ -135,9 +140,20 @@ impl Loaded {
     /// Gathers the inputs from `src`, checks them, runs the kernel and checks
     /// its outputs and state. Never allocates.
     pub fn run(&mut self, src: &Sources) -> Result<(), Fault> {
+        self.gather_and_run(src, false)
+    }
+
+    /// [`Loaded::run`] for a law blending out: its gain inputs keep the values
+    /// they had in its last cycle as the running law.
+    pub fn run_holding_gains(&mut self, src: &Sources) -> Result<(), Fault> {
+        self.gather_and_run(src, true)
+    }
+
+    fn gather_and_run(&mut self, src: &Sources, hold_gains: bool) -> Result<(), Fault> {
         for r in &self.binding.runs {
             let from = match r.src {
-                Source::Frame => src.frame,
+                Source::Gain if hold_gains => continue,
+                Source::Frame | Source::Gain => src.frame,
                 Source::Feedback => src.feedback,
                 Source::Model => src.model,
             };
@@ -467,7 +483,7 @@ impl Execution {
         };
         *k += 1;
         let w = f64::from(*k) / f64::from(self.cfg.blend_cycles.max(1));
-        let done = *k >= self.cfg.blend_cycles || old.run(src).is_err();
+        let done = *k >= self.cfg.blend_cycles || old.run_holding_gains(src).is_err();
         if !done {
             for (t, o) in self.tau.iter_mut().zip(old.command()) {
                 *t = w * *t + (1.0 - w) * o;

@@ -101,6 +101,9 @@ fn servo_config(sc: &Scenario, robot: &Robot, opts: &RunOptions) -> Result<Servo
     if let Some(m) = sc.law.model_every {
         cfg.model_every = m.max(1);
     }
+    if let Some(b) = sc.law.blend_cycles {
+        cfg.blend_cycles = b.min(10_000);
+    }
     Ok(cfg)
 }
 

@@ -118,6 +118,11 @@ pub struct LawSpec {
     /// Model terms are recomputed every this many cycles (the servo's default when absent).
     #[serde(default)]
     pub model_every: Option<u32>,
+    /// Cycles over which a swap blends the old law's output into the new one's
+    /// (the servo's default, 20, when absent). Two laws whose outputs differ by
+    /// Δ step by Δ/blend_cycles per cycle, so laws that differ more want longer.
+    #[serde(default)]
+    pub blend_cycles: Option<u32>,
 }
 
 /// The shape of the segments between via points.
