@@ -29,13 +29,14 @@ use crate::execution::{
     ExecConfig, ExecReport, Execution, Gate, Limits, Rejection, SafeOutput, Sources, SwapEvent,
 };
 use crate::interfaces::{
-    Cz, Frame, FrameLayout, LawName, OperatorCommand, OperatorData, PrimitiveCommand,
+    Cz, Field, Frame, FrameLayout, LawName, OperatorCommand, OperatorData, PrimitiveCommand,
 };
 use crate::job_assignment::JobAssignment;
 use crate::packet::{Packet, Reader, Writer};
 use crate::planning::{Interpolation, Planner, PlannerConfig};
 use crate::recorder::{Recorder, Recording};
 use crate::status::{CmdErrorReason, ServoErrorReason, Status};
+use crate::world_model::desired::Desired;
 use crate::world_model::feed::{Feed, FeedSpace, Sample};
 use crate::world_model::Robot;
 pub use servolaw_compiler::Backend;
@@ -473,6 +474,14 @@ impl ServoLevel {
         }
         let plan = self.planner.step(self.cycle, t, &mut self.frame);
         let sample_ok = self.feed.update(sample).is_ok();
+        // Planning passes the desired values to World Modeling (§6).
+        let f = &self.frame;
+        self.feed.desired(&Desired {
+            z: f.get(Field::Zd),
+            z_dot: f.get(Field::ZdDot),
+            z_ddot: f.get(Field::ZdDdot),
+            z_dddot: f.get(Field::ZdDddot),
+        });
         let er = self.execute(t, sample, plan.has_setpoint, sample_ok);
         self.planner.report_execution(er.status);
         let status = match (er.status, self.cmd_error) {

@@ -270,3 +270,48 @@ fn malformed_dh_files_name_the_element() {
     bad("{\"links\": [", "g.json");
     bad("[1, 2, 3]", "h.json");
 }
+
+/// τ_cent,x as the note defines it for a square J, τ_cent − M J⁻¹ J̇θ̇, against
+/// the feed's b − JᵀΛJ̇θ̇ (the form that also holds for a redundant arm), on the
+/// 6-joint PUMA with a dense inverse as the reference. Read through the feed's
+/// own layout, as Execution binds it.
+#[test]
+fn tau_cent_x_is_the_notes_cartesian_centrifugal_term() {
+    use servolaw_runtime::world_model::feed::{Feed, FeedSpace, Sample, Wants};
+    let robot = Robot::builtin("puma560").expect("puma");
+    let (q, qd) = (
+        [0.2, 0.6, 2.8, 0.3, 0.7, -0.4],
+        [0.5, -0.4, 0.6, 0.8, -0.7, 0.9],
+    );
+    let mut feed = Feed::new(&robot, FeedSpace::World, 1);
+    feed.require(Wants {
+        task: true,
+        ..Wants::default()
+    });
+    let s = Sample {
+        q: &q,
+        qd: &qd,
+        wrench: [0.0; 6],
+        tau_theta: None,
+        fresh: true,
+    };
+    feed.update(&s).expect("sample fits");
+    let (r, w) = feed.layout().model("tau_cent_x").expect("a model port");
+    assert!(w.task, "τ_cent,x needs Λ");
+    let got = &feed.model()[r];
+    let mut d = Dynamics::new(&robot);
+    d.update(&q, &qd).expect("update");
+    let t = d.terms();
+    let j = DMatrix::from_iterator(6, 6, t.j.iter().copied());
+    let jinv = j.try_inverse().expect("away from singularities");
+    let dj = DVector::from_iterator(6, t.djdt_qd.iter().copied());
+    let want = &t.b - &t.m * jinv * dj;
+    for i in 0..6 {
+        assert!(
+            (got[i] - want[i]).abs() < 1e-8 * (1.0 + want[i].abs()),
+            "joint {i}: {} vs {}",
+            got[i],
+            want[i]
+        );
+    }
+}

@@ -11,8 +11,10 @@
 //!   or a square `mat[dim, dim]` takes the field as its diagonal and zeros
 //!   elsewhere (stored in the order of `compiler::lower::positions`); a
 //!   `scalar` gain takes the field's first element.
-//! - World Modeling's feedback buffer for `feedback` ports.
-//! - World Modeling's model buffer for `model` ports.
+//! - World Modeling's feedback buffer for `feedback` ports, and for the
+//!   `model` ports computed every cycle from the desired trajectory
+//!   (`tau_model`, `v`).
+//! - World Modeling's model buffer for the other `model` ports.
 //!
 //! Off-diagonal zeros are written once when the input buffer is made and
 //! never touched again. A port the servo level cannot supply, or one whose size
@@ -126,12 +128,18 @@ impl Binding {
                     push(&mut runs, sized(slot, Source::Feedback, r, to)?);
                 }
                 PortClass::Model => {
-                    let (r, w) = feed
-                        .model(&slot.name)
-                        .ok_or_else(|| BindError::UnknownPort(slot.name.clone()))?;
-                    wants.task |= w.task;
-                    wants.pinv |= w.pinv;
-                    push(&mut runs, sized(slot, Source::Model, r, to)?);
+                    // Desired-trajectory terms change every cycle, so they travel
+                    // with the feedback; the rest come with the model update.
+                    let (src, (r, w)) = match feed.desired(&slot.name) {
+                        Some(d) => (Source::Feedback, d),
+                        None => (
+                            Source::Model,
+                            feed.model(&slot.name)
+                                .ok_or_else(|| BindError::UnknownPort(slot.name.clone()))?,
+                        ),
+                    };
+                    wants = wants.union(w);
+                    push(&mut runs, sized(slot, src, r, to)?);
                 }
                 _ => return Err(BindError::UnknownPort(slot.name.clone())),
             }

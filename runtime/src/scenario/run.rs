@@ -139,6 +139,7 @@ pub fn run(
     if let Some(g) = sc.robot.gravity {
         robot.gravity = nalgebra::Vector3::from(g);
     }
+    sc.plant.motor_model(&mut robot)?;
     let duration = opts.duration.unwrap_or(sc.duration);
     check(sc, &robot, duration)?;
     let (law_name, law_text) =

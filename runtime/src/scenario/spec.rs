@@ -7,6 +7,8 @@
 //! happen at which time.
 
 use crate::sim::{ContactPlane, DcMotor, Noise, Payload, PlantOptions, Push};
+use crate::world_model::desired::MotorConstants;
+use crate::world_model::Robot;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -243,6 +245,44 @@ pub struct PlantSpec {
 }
 
 impl PlantSpec {
+    /// Tells World Modeling's `robot` about the plant's DC motors: their
+    /// electrical constants (for the motor feedforward `v`) and, where the robot
+    /// file gives no gear (G = 1), their gear. A motor whose reduction disagrees
+    /// with the robot's G (in size or direction) is an error: motor-space
+    /// feedback z = Gθ and the plant's τ = n·K_τ·i would then disagree.
+    pub fn motor_model(&self, robot: &mut Robot) -> Result<(), String> {
+        let Some(motors) = &self.motors else {
+            return Ok(());
+        };
+        if motors.len() != robot.n() {
+            return Err(format!(
+                "plant.motors has {} entries, `{}` has {} joints",
+                motors.len(),
+                robot.name,
+                robot.n()
+            ));
+        }
+        for (i, (m, j)) in motors.iter().zip(&mut robot.joints).enumerate() {
+            let g = j.drive.gear;
+            if g == 1.0 {
+                j.drive.gear = m.n;
+            } else if (m.n - g).abs() > 1e-3 * g.abs() {
+                return Err(format!(
+                    "plant.motors[{i}].n = {} but `{}` joint {i} has gear G = {g} \
+                     (n is the signed motor/joint angle ratio)",
+                    m.n, robot.name
+                ));
+            }
+            j.drive.motor = Some(MotorConstants {
+                r: m.r,
+                l: m.l,
+                kt: m.kt,
+                ke: m.ke,
+            });
+        }
+        Ok(())
+    }
+
     /// The plant options for this spec, the environment and the pushes.
     pub fn options(&self, env: &EnvironmentSpec, pushes: Vec<Push>) -> PlantOptions {
         let d = PlantOptions::default();

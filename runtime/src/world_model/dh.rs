@@ -265,6 +265,7 @@ impl Ctx<'_> {
             viscous: self.num(link, "B", el, Some(0.0))?,
             coulomb_plus: plus,
             coulomb_minus: minus,
+            motor: None,
         })
     }
 }

@@ -16,9 +16,12 @@
 //!     the first sample (or one set with [`Feed::set_reference_orientation`]).
 //!     Near the reference φ̇ ≈ ω, the angular rows of J θ̇. The kinematics and
 //!     Jacobian for z and ż are computed from this cycle's sample.
+//! - **desired-trajectory terms** (every cycle, after the feedback words, when a
+//!   bound law reads them): `tau_model` and the motor feedforward `v`, from
+//!   Planning's desired values ([`Feed::desired`], see [`super::desired`]).
 //! - **model terms** (every `model_every` cycles, and at the first good
 //!   sample): M, b, g, J, J̇q̇, friction and, when a bound law needs them, Λ, μ,
-//!   p and the pseudo-inverse J* = Jᵀ(JJᵀ)⁻¹ — all terms of one update from
+//!   p, τ_cent,x = b − JᵀΛJ̇θ̇ and the pseudo-inverse J* = Jᵀ(JJᵀ)⁻¹ — all terms of one update from
 //!   the same joint sample. Matrices are stored row-major. A singular Λ or JJᵀ
 //!   writes NaN into the terms that depend on it, which Execution's guard turns
 //!   into a `ServoError` for exactly the laws that use them.
@@ -27,6 +30,7 @@
 //! feedback as it is (the guard sees it the same cycle) but never used for a
 //! model update. Nothing here allocates after [`Feed::new`].
 
+use super::desired::{Desired, DesiredTerms};
 use super::{Chain, Dynamics, Pose, Robot};
 use nalgebra::{Matrix3, Matrix6xX};
 use std::fmt;
@@ -88,6 +92,22 @@ pub struct Wants {
     pub task: bool,
     /// J* = Jᵀ(JJᵀ)⁻¹.
     pub pinv: bool,
+    /// τ_model of the desired trajectory, every cycle.
+    pub tau_model: bool,
+    /// The motor feedforward v, every cycle.
+    pub motor_ff: bool,
+}
+
+impl Wants {
+    /// Everything either wants.
+    pub fn union(self, o: Wants) -> Wants {
+        Wants {
+            task: self.task || o.task,
+            pinv: self.pinv || o.pinv,
+            tau_model: self.tau_model || o.tau_model,
+            motor_ff: self.motor_ff || o.motor_ff,
+        }
+    }
 }
 
 /// Where each feedback and model port lives in a [`Feed`]'s buffers.
@@ -100,7 +120,7 @@ pub struct FeedLayout {
 }
 
 /// Model ports: name, kind, and whether they need [`Wants`].
-const MODEL_PORTS: [(&str, ModelTerm); 16] = [
+const MODEL_PORTS: [(&str, ModelTerm); 17] = [
     ("J", ModelTerm::J),
     ("J_r", ModelTerm::J),
     ("M", ModelTerm::M),
@@ -110,6 +130,7 @@ const MODEL_PORTS: [(&str, ModelTerm); 16] = [
     ("Lambda_r", ModelTerm::Lambda),
     ("b", ModelTerm::B),
     ("tau_cent", ModelTerm::B),
+    ("tau_cent_x", ModelTerm::CentX),
     ("g", ModelTerm::G),
     ("tau_gravity", ModelTerm::G),
     ("mu", ModelTerm::Mu),
@@ -132,10 +153,11 @@ enum ModelTerm {
     JdotQd,
     Friction,
     Jinv,
+    CentX,
 }
 
 impl ModelTerm {
-    const ALL: [ModelTerm; 10] = [
+    const ALL: [ModelTerm; 11] = [
         ModelTerm::J,
         ModelTerm::M,
         ModelTerm::Lambda,
@@ -146,6 +168,7 @@ impl ModelTerm {
         ModelTerm::JdotQd,
         ModelTerm::Friction,
         ModelTerm::Jinv,
+        ModelTerm::CentX,
     ];
 
     fn len(self, n: usize) -> usize {
@@ -153,20 +176,20 @@ impl ModelTerm {
             ModelTerm::J | ModelTerm::Jinv => 6 * n,
             ModelTerm::M => n * n,
             ModelTerm::Lambda => 36,
-            ModelTerm::B | ModelTerm::G | ModelTerm::Friction => n,
+            ModelTerm::B | ModelTerm::G | ModelTerm::Friction | ModelTerm::CentX => n,
             ModelTerm::Mu | ModelTerm::P | ModelTerm::JdotQd => 6,
         }
     }
 
     fn wants(self) -> Wants {
         match self {
-            ModelTerm::Lambda | ModelTerm::Mu | ModelTerm::P => Wants {
+            ModelTerm::Lambda | ModelTerm::Mu | ModelTerm::P | ModelTerm::CentX => Wants {
                 task: true,
-                pinv: false,
+                ..Wants::default()
             },
             ModelTerm::Jinv => Wants {
-                task: false,
                 pinv: true,
+                ..Wants::default()
             },
             _ => Wants::default(),
         }
@@ -184,6 +207,10 @@ const FEEDBACK_PORTS: [&str; 7] = [
     "tau_theta",
 ];
 
+/// Desired-trajectory ports, after the feedback ports in the feedback buffer
+/// (laws declare them `model`; they change every cycle with Planning's frame).
+const DESIRED_PORTS: [&str; 2] = ["tau_model", "v"];
+
 impl FeedLayout {
     fn feedback_len(&self, i: usize) -> usize {
         match i {
@@ -200,11 +227,28 @@ impl FeedLayout {
         Some(start..start + self.feedback_len(k))
     }
 
-    /// Words of the feedback buffer.
-    pub fn feedback_words(&self) -> usize {
+    /// The feedback-buffer range of a desired-trajectory port (`tau_model`,
+    /// `v`) and what it needs, if `name` is one.
+    pub fn desired(&self, name: &str) -> Option<(Range<usize>, Wants)> {
+        let k = DESIRED_PORTS.iter().position(|p| *p == name)?;
+        let start = self.plain_feedback_words() + k * self.n;
+        let wants = Wants {
+            tau_model: k == 0,
+            motor_ff: k == 1,
+            ..Wants::default()
+        };
+        Some((start..start + self.n, wants))
+    }
+
+    fn plain_feedback_words(&self) -> usize {
         (0..FEEDBACK_PORTS.len())
             .map(|i| self.feedback_len(i))
             .sum()
+    }
+
+    /// Words of the feedback buffer.
+    pub fn feedback_words(&self) -> usize {
+        self.plain_feedback_words() + DESIRED_PORTS.len() * self.n
     }
 
     fn term(&self, t: ModelTerm) -> Range<usize> {
@@ -248,6 +292,7 @@ pub struct Feed {
     world: Vec<Pose>,
     jac: Matrix6xX<f64>,
     dynamics: Dynamics,
+    desired: DesiredTerms,
     r_ref: Option<Matrix3<f64>>,
     feedback: Box<[f64]>,
     model: Box<[f64]>,
@@ -273,6 +318,7 @@ impl Feed {
             world: vec![Pose::identity(); n],
             jac: Matrix6xX::zeros(n),
             dynamics: Dynamics::new(robot),
+            desired: DesiredTerms::new(robot),
             r_ref: None,
             feedback: vec![0.0; layout.feedback_words()].into_boxed_slice(),
             model: vec![0.0; layout.model_words()].into_boxed_slice(),
@@ -294,9 +340,32 @@ impl Feed {
 
     /// Adds optional terms to compute from the next model update on.
     pub fn require(&mut self, wants: Wants) {
-        self.wants.task |= wants.task;
-        self.wants.pinv |= wants.pinv;
+        self.wants = self.wants.union(wants);
         self.dynamics.set_task_terms(self.wants.task);
+    }
+
+    /// Takes this cycle's desired values from Planning and computes the
+    /// desired-trajectory terms bound laws read (nothing when none does).
+    /// `tau_model` needs joint-space values; in other spaces it is NaN.
+    /// Never allocates.
+    pub fn desired(&mut self, d: &Desired) {
+        let l = self.layout;
+        if self.wants.tau_model {
+            let r = l.desired("tau_model").map_or(0..0, |(r, _)| r);
+            let out = &mut self.feedback[r];
+            if self.space == FeedSpace::Joint {
+                self.desired.tau_model(d, out);
+            } else {
+                out.fill(f64::NAN);
+            }
+        }
+        if self.wants.motor_ff {
+            let r = l.desired("v").map_or(0..0, |(r, _)| r);
+            let m = self.model.get(l.term(ModelTerm::M)).unwrap_or(&[]);
+            let g = self.model.get(l.term(ModelTerm::G)).unwrap_or(&[]);
+            self.desired
+                .motor_feedforward(d, m, g, &mut self.feedback[r]);
+        }
     }
 
     /// Fixes the reference orientation φ is measured from (world space).
@@ -379,10 +448,20 @@ impl Feed {
                 });
                 put(words, ModelTerm::Mu, &mut |i| task.mu[i]);
                 put(words, ModelTerm::P, &mut |i| task.p[i]);
+                let ljq = task.lambda * t.djdt_qd;
+                put(words, ModelTerm::CentX, &mut |i| {
+                    t.b[i] - (0..6).map(|r| t.j[(r, i)] * ljq[r]).sum::<f64>()
+                });
             }
             None => {
                 let nan = if self.wants.task { f64::NAN } else { 0.0 };
-                for term in [ModelTerm::Lambda, ModelTerm::Mu, ModelTerm::P] {
+                let task_terms = [
+                    ModelTerm::Lambda,
+                    ModelTerm::Mu,
+                    ModelTerm::P,
+                    ModelTerm::CentX,
+                ];
+                for term in task_terms {
                     put(words, term, &mut |_| nan);
                 }
             }
@@ -405,13 +484,14 @@ impl Feed {
         let l = self.layout;
         let (n, dim) = (l.n, l.dim);
         let fb = &mut self.feedback;
-        // Layout: z | z_dot | f_z | f_x | theta | theta_dot | tau_theta.
+        // Layout: z | z_dot | f_z | f_x | theta | theta_dot | tau_theta | desired terms.
         let (z, rest) = fb.split_at_mut(dim);
         let (zd, rest) = rest.split_at_mut(dim);
         let (fz, rest) = rest.split_at_mut(dim);
         let (fx, rest) = rest.split_at_mut(6);
         let (th, rest) = rest.split_at_mut(n);
-        let (thd, tt) = rest.split_at_mut(n);
+        let (thd, rest) = rest.split_at_mut(n);
+        let (tt, _desired) = rest.split_at_mut(n);
         fx.copy_from_slice(&s.wrench);
         th.copy_from_slice(s.q);
         thd.copy_from_slice(s.qd);

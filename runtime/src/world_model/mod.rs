@@ -4,11 +4,15 @@
 //! - [`spatial`]: poses, spatial motion/force vectors and inertias.
 //! - [`dynamics`]: [`Dynamics`], which turns one joint sample into [`ModelTerms`]
 //!   (M, b, g, J, J̇q̇, the end-effector pose; optionally Λ, μ, p).
+//! - [`desired`]: terms of Planning's desired trajectory (τ_model, the motor
+//!   feedforward v), every cycle.
+//! - [`feed`]: the per-cycle feedback and slower model-term buffers Execution binds to.
 //! - [`task`]: task-space terms, null-space projectors, avoidance, friction and the
 //!   motor-space mapping.
 //!
 //! Everything is sized when the engine is built; an update does not allocate.
 
+pub mod desired;
 pub mod dh;
 pub mod dynamics;
 pub mod feed;

@@ -38,6 +38,9 @@ pub struct Drive {
     pub coulomb_plus: f64,
     /// Coulomb friction for negative velocity, motor side (N m, usually negative).
     pub coulomb_minus: f64,
+    /// The DC motor's electrical constants, when World Modeling knows them (the
+    /// motor-space feedforward `v` needs them; robot files do not carry them).
+    pub motor: Option<super::desired::MotorConstants>,
 }
 
 impl Default for Drive {
@@ -48,6 +51,7 @@ impl Default for Drive {
             viscous: 0.0,
             coulomb_plus: 0.0,
             coulomb_minus: 0.0,
+            motor: None,
         }
     }
 }

@@ -1,0 +1,139 @@
+//! Closed-loop runs of the catalogue laws that need World Modeling's
+//! desired-trajectory and Cartesian terms (`v`, `tau_model`, `tau_cent_x`) and of
+//! shared control, stepped. Each bar comes from the physics of the case; each law
+//! is also compared with a variant that lacks the term it is about, so the term
+//! is shown to do what the note says.
+
+use servolaw_runtime::scenario::run::{run, RunOptions, RunResult};
+use servolaw_runtime::scenario::spec::Values;
+use servolaw_runtime::scenario::{load, Scenario};
+use servolaw_runtime::status::Status;
+
+fn go(sc: &Scenario, law: Option<String>) -> RunResult {
+    let opts = RunOptions {
+        law,
+        ..RunOptions::default()
+    };
+    run(sc, &opts, &mut |_, _| {}).unwrap_or_else(|e| panic!("{}: {e}", sc.name))
+}
+
+/// Writes a law file under the target's temporary directory; returns its path.
+fn law_file(name: &str, text: &str) -> String {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let path = dir.join(format!("{name}-{}.law", std::process::id()));
+    std::fs::write(&path, text).expect("write law");
+    path.to_string_lossy().into_owned()
+}
+
+fn shipped(name: &str) -> String {
+    let p = format!("{}/algorithms/{name}.law", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(p).expect("shipped law")
+}
+
+/// The motor-space law on the PUMA driven by armature voltage. Without the
+/// feedforward v the loop must hold gravity on its error: about R·g/(K_τ G) ≈ 2 V
+/// on the shoulder against a DC loop gain of Kp + C(1) = 0.5 + 0.5 V per motor
+/// radian, i.e. ~2 motor rad ≈ 20 mrad at the joint. With v the model supplies
+/// that voltage and the back-emf and inertial terms, leaving the coupling the
+/// independent-joint model ignores: well under a milliradian, and at least ten
+/// times better than without.
+#[test]
+fn motor_space_tracks_with_the_motor_feedforward_and_not_without() {
+    let sc = load("motor_space").unwrap();
+    let with = go(&sc, None);
+    let rms = with.summary.tracking.joint_rms_rad.unwrap();
+    assert!(rms < 1e-3, "motor space with v: rms {rms} rad");
+    let text = shipped("motor_space")
+        .replace("    model    v : vec[n];\n", "")
+        .replace("u = Kp * e + v + lead_lag", "u = Kp * e + lead_lag");
+    assert!(!text.contains(" v "), "the variant must not read v");
+    let path = law_file("motor_space_no_ff", &text);
+    let without = go(&sc, Some(path));
+    let bare = without.summary.tracking.joint_rms_rad.unwrap();
+    assert!(bare > 10.0 * rms, "without v: rms {bare} vs {rms} with it");
+}
+
+/// Computed torque in the Cartesian domain linearises the task dynamics exactly
+/// when τ_cent,x carries the velocity terms (b − JᵀΛJ̇θ̇), leaving only model
+/// terms a few cycles old: tens of micrometres on the PUMA's 10 cm path. The
+/// operational-space law's b̃ = b drops JᵀΛJ̇θ̇ (centripetal accelerations of
+/// ~0.05 m/s² at these speeds, ≈ 0.1 mm against Kp = 400 s⁻²), so it must be
+/// measurably worse on the same path with the same gains.
+#[test]
+fn computed_torque_cartesian_tracks_the_path_and_beats_dropping_jdot() {
+    let sc = load("cartesian_tracking").unwrap();
+    let ct = go(&sc, Some("computed_torque_cartesian".into()));
+    let rms = ct.summary.tracking.cart_rms_m.unwrap();
+    let max = ct.summary.tracking.cart_max_m.unwrap();
+    assert!(rms < 0.05e-3 && max < 0.1e-3, "rms {rms} m, max {max} m");
+    let os = go(&sc, Some("operational_space".into()));
+    let os_rms = os.summary.tracking.cart_rms_m.unwrap();
+    assert!(os_rms > 3.0 * rms, "operational space {os_rms} vs {rms}");
+}
+
+/// Model-based feedforward: τ_model of the desired motion supplies every torque
+/// the nominal plant needs, so the PD loop (the per-joint gains of the PD
+/// comparison in `sim_closed_loop.rs`) only sees what the interpolation misses:
+/// below a milliradian on the 1 rad/s path. The same PD without the model carries
+/// gravity and inertia on its error, several times worse.
+///
+/// The shipped law follows the note and DESIGN.md in adding θ̈_d itself to the
+/// torque, which is not a torque (rad/s² read as N m, ~3 N m here, 300 times the
+/// wrist's inertial need; measured here it makes the rms error 1.6 mrad instead
+/// of 0.01); the variant run here drops that term to test τ_model, and the
+/// shipped law is held only to finishing without a servo error.
+#[test]
+fn model_feedforward_tracks_the_joint_path_and_pd_alone_does_not() {
+    let mut sc = load("joint_tracking").unwrap();
+    let g = |v: [f64; 7]| Values::Vector(v.to_vec());
+    sc.law.gains.insert(
+        "Kp".into(),
+        g([600.0, 600.0, 300.0, 600.0, 250.0, 150.0, 50.0]),
+    );
+    sc.law
+        .gains
+        .insert("Kv".into(), g([30.0, 50.0, 15.0, 20.0, 10.0, 10.0, 5.0]));
+    let text = shipped("model_feedforward");
+    let variant = text.replace(" + zd_ddot;", ";");
+    assert_ne!(variant, text, "the θ̈_d term was found and dropped");
+    let ff = go(&sc, Some(law_file("model_feedforward_no_qdd", &variant)));
+    let rms = ff.summary.tracking.joint_rms_rad.unwrap();
+    assert!(rms < 1e-3, "model feedforward rms {rms} rad");
+    let pd = go(&sc, Some("pd".into()));
+    let pd_rms = pd.summary.tracking.joint_rms_rad.unwrap();
+    assert!(pd_rms > 5.0 * rms, "pd {pd_rms} vs feedforward {rms}");
+    let as_shipped = go(&sc, Some("model_feedforward".into()));
+    assert!(as_shipped
+        .log
+        .rows
+        .iter()
+        .all(|r| !r.status.is_servo_error()));
+}
+
+/// Shared control in rate mode (§4): ż_s = ż_d + ż_o with Primitive holding the
+/// start pose, so the attractor is the start pose plus the operator's
+/// displacement. Half a second after the operator's last sample the arm must sit
+/// at p₀ + Δz_o (the last sample, (30, 50, 20) mm) within a millimetre, and it
+/// must have passed near the sample at t = 1 s, (50, 30, 0) mm, on the way.
+#[test]
+fn shared_rate_control_follows_the_operators_displacement() {
+    let sc = load("teleop_shared").unwrap();
+    let res = go(&sc, None);
+    assert!(res
+        .log
+        .rows
+        .iter()
+        .all(|r| !r.status.is_servo_error() && !matches!(r.status, Status::CmdError(_))));
+    let p0 = res.log.rows[0].p;
+    let at = |t: f64| {
+        let r = res.log.rows.iter().find(|r| r.t >= t - 1e-9).expect("row");
+        [r.p[0] - p0[0], r.p[1] - p0[1], r.p[2] - p0[2]]
+    };
+    let dist = |a: [f64; 3], b: [f64; 3]| {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
+    let end = at(2.49);
+    assert!(dist(end, [0.03, 0.05, 0.02]) < 1e-3, "at the end: {end:?}");
+    let mid = at(1.0);
+    assert!(dist(mid, [0.05, 0.03, 0.0]) < 3e-3, "at 1 s: {mid:?}");
+}
