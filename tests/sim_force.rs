@@ -28,7 +28,10 @@ fn operational_space_tracks_the_cartesian_path_within_a_millimetre() {
 /// what is left). Bar: within 5 % of f_d at every cycle while sliding, once the
 /// impact transient is over (from 1 s to 2.8 s; the slide runs from 0.5 s to 2.9 s).
 fn regulates(law: &str, gains: &[(&str, Values)]) {
-    let mut sc = load("force_regulation").unwrap();
+    regulates_in(load("force_regulation").unwrap(), law, gains);
+}
+
+fn regulates_in(mut sc: Scenario, law: &str, gains: &[(&str, Values)]) {
     sc.law.name = law.into();
     sc.law.gains = gains
         .iter()
@@ -88,4 +91,32 @@ fn hybrid_regulates_force_on_the_wall() {
         ("Kif", Values::Scalar(5.0)),
     ];
     regulates("hybrid", &g);
+}
+
+/// Salisbury's stiffness control is a joint-space law: Primitive solves the
+/// Cartesian path into joint points, and the force acts through Jᵀf_d. The law's
+/// force error includes the position error Kp(θ_d − θ), so the setpoint is put
+/// where the arm will be in contact: 0.5 mm into the wall, the wall's compliance
+/// at 10 N (20 000 N/m). The law compensates friction and gravity with World
+/// Modeling's terms, so the plant has the friction and rotor inertia of the PUMA's
+/// drives that World Modeling's friction model describes (without them the
+/// compensation is a delayed negative damping the wrist cannot bear at 1 kHz).
+/// The PUMA's Coulomb friction is large (≈ 26 N m link side on joint 1), so this
+/// is also a test that its compensation, smoothed through zero velocity as the
+/// plant's friction is, does not kick a joint that hardly moves.
+#[test]
+fn stiffness_regulates_force_on_the_wall() {
+    let mut sc = load("force_regulation").unwrap();
+    let path = sc.trajectory.as_mut().expect("a path");
+    path.points[1].z = vec![0.0, 0.0, -0.0105];
+    path.points[2].z = vec![0.1, 0.0, -0.0105];
+    sc.plant.friction = true;
+    sc.plant.motor_inertia = true;
+    let g = [
+        ("Kp", v([3000.0, 3000.0, 3000.0, 20.0, 20.0, 20.0])),
+        ("Kv", Values::Scalar(40.0)),
+        ("Kpf", Values::Scalar(0.5)),
+        ("Kif", Values::Scalar(10.0)),
+    ];
+    regulates_in(sc, "stiffness", &g);
 }

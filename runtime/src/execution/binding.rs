@@ -12,8 +12,7 @@
 //!   elsewhere (stored in the order of `compiler::lower::positions`); a
 //!   `scalar` gain takes the field's first element.
 //! - World Modeling's feedback buffer for `feedback` ports, and for the
-//!   `model` ports computed every cycle from the desired trajectory
-//!   (`tau_model`, `v`).
+//!   `model` ports computed every cycle (`tau_model`, `v`, `tau_friction`).
 //! - World Modeling's model buffer for the other `model` ports.
 //!
 //! Off-diagonal zeros are written once when the input buffer is made and
@@ -128,9 +127,9 @@ impl Binding {
                     push(&mut runs, sized(slot, Source::Feedback, r, to)?);
                 }
                 PortClass::Model => {
-                    // Desired-trajectory terms change every cycle, so they travel
-                    // with the feedback; the rest come with the model update.
-                    let (src, (r, w)) = match feed.desired(&slot.name) {
+                    // Terms computed every cycle travel with the feedback; the
+                    // rest come with the model update.
+                    let (src, (r, w)) = match feed.cycle_model(&slot.name) {
                         Some(d) => (Source::Feedback, d),
                         None => (
                             Source::Model,

@@ -10,6 +10,7 @@
 //! The shipped scenarios (`scenarios/*.toml`) and laws (`algorithms/*.law`) are
 //! embedded, so `servolaw sim` needs no files.
 
+pub mod ik;
 pub mod log;
 pub mod primitive;
 pub mod run;

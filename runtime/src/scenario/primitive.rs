@@ -6,10 +6,13 @@
 //! selections, and the name of the law that should run at its time. Joint paths
 //! go to joint- and motor-space laws (motor positions are G·θ), Cartesian paths to
 //! world-space laws as [p; φ] with φ = 0: the orientation the arm started with
-//! (World Modeling measures φ from the first sample's orientation). A task-space
+//! (World Modeling measures φ from the first sample's orientation). A Cartesian
+//! path sent to a joint- or motor-space law is solved into joint points first
+//! ([`super::ik`]), holding that orientation. A task-space
 //! f_d sent to a joint-space law is mapped to joint torques Jᵀf_d at the arm's
 //! current pose, as a Primitive would.
 
+use super::ik::CartesianToJoint;
 use super::spec::{PathSpace, Scenario, Values};
 use super::trajectory::{PathSample, Trajectory};
 use crate::interfaces::{Attractor, Cz, Gains, PrimitiveCommand, TimeStamp};
@@ -47,6 +50,8 @@ pub struct Primitive {
     pub stopped: bool,
     gear: Vec<f64>,
     dynamics: Dynamics,
+    /// Solves a Cartesian path for a joint- or motor-space law.
+    ik: Option<CartesianToJoint>,
     sample: PathSample,
     /// Changes for the points from a Primitive time on, in time order.
     schedule: Vec<(f64, Change)>,
@@ -166,15 +171,15 @@ impl Primitive {
                 traj.dim()
             ));
         }
-        match (path, space) {
-            (PathSpace::Joint, LawSpace::World) => {
-                return Err("a joint path cannot drive a world-space law".into())
-            }
-            (PathSpace::Cartesian, LawSpace::Joint | LawSpace::Motor) => {
-                return Err("a Cartesian path needs a world-space law".into())
-            }
-            _ => {}
+        if (path, space) == (PathSpace::Joint, LawSpace::World) {
+            return Err("a joint path cannot drive a world-space law".into());
         }
+        let ik = match (path, space) {
+            (PathSpace::Cartesian, LawSpace::Joint | LawSpace::Motor) => {
+                Some(CartesianToJoint::new(robot, q0)?)
+            }
+            _ => None,
+        };
         if !(period.is_finite() && period > 0.0 && lead.is_finite() && lead >= 0.0) {
             return Err("trajectory: period must be > 0 and lead ≥ 0".into());
         }
@@ -197,6 +202,7 @@ impl Primitive {
             stopped: false,
             gear: robot.joints.iter().map(|j| j.drive.gear).collect(),
             dynamics,
+            ik,
             schedule: Vec::new(),
         })
     }
@@ -285,13 +291,26 @@ impl Primitive {
         self.next_tp += self.period;
         self.traj.eval_into(tp, &mut self.sample);
         let s = &self.sample;
-        let (zd, zd_dot, zd_ddot, zd_dddot) = match self.space {
-            LawSpace::Joint => (s.p.clone(), s.v.clone(), s.a.clone(), s.j.clone()),
-            LawSpace::Motor => {
+        let joint = match &mut self.ik {
+            Some(ik) => {
+                let jp = ik.solve(&s.p, &s.v, &s.a)?;
+                let zeros = vec![0.0; jp.q.len()];
+                Some((jp.q, jp.qd, jp.qdd, zeros))
+            }
+            None => None,
+        };
+        let (zd, zd_dot, zd_ddot, zd_dddot) = match (self.space, joint) {
+            (LawSpace::Joint, Some(j)) => j,
+            (LawSpace::Motor, Some((p, v, a, j))) => {
+                let g = |v: &[f64]| v.iter().zip(&self.gear).map(|(x, g)| x * g).collect();
+                (g(&p), g(&v), g(&a), g(&j))
+            }
+            (LawSpace::Joint, None) => (s.p.clone(), s.v.clone(), s.a.clone(), s.j.clone()),
+            (LawSpace::Motor, None) => {
                 let g = |v: &[f64]| v.iter().zip(&self.gear).map(|(x, g)| x * g).collect();
                 (g(&s.p), g(&s.v), g(&s.a), g(&s.j))
             }
-            LawSpace::World => {
+            (LawSpace::World, _) => {
                 let six = |v: &[f64]| {
                     let mut o = vec![0.0; 6];
                     o[..3].copy_from_slice(&v[..3]);

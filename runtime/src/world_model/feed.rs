@@ -16,11 +16,13 @@
 //!     the first sample (or one set with [`Feed::set_reference_orientation`]).
 //!     Near the reference φ̇ ≈ ω, the angular rows of J θ̇. The kinematics and
 //!     Jacobian for z and ż are computed from this cycle's sample.
-//! - **desired-trajectory terms** (every cycle, after the feedback words, when a
-//!   bound law reads them): `tau_model` and the motor feedforward `v`, from
-//!   Planning's desired values ([`Feed::desired`], see [`super::desired`]).
+//! - **model terms computed every cycle** (after the feedback words, when a
+//!   bound law reads them): `tau_model` and the motor feedforward `v` from
+//!   Planning's desired values ([`Feed::desired`], see [`super::desired`]), and
+//!   the friction compensation `tau_friction` (minus the torque friction exerts
+//!   at this cycle's θ̇).
 //! - **model terms** (every `model_every` cycles, and at the first good
-//!   sample): M, b, g, J, J̇q̇, friction and, when a bound law needs them, Λ, μ,
+//!   sample): M, b, g, J, J̇q̇ and, when a bound law needs them, Λ, μ,
 //!   p, τ_cent,x = b − JᵀΛJ̇θ̇ and the pseudo-inverse J* = Jᵀ(JJᵀ)⁻¹ — all terms of one update from
 //!   the same joint sample. Matrices are stored row-major. A singular Λ or JJᵀ
 //!   writes NaN into the terms that depend on it, which Execution's guard turns
@@ -96,6 +98,8 @@ pub struct Wants {
     pub tau_model: bool,
     /// The motor feedforward v, every cycle.
     pub motor_ff: bool,
+    /// The friction compensation at this cycle's θ̇.
+    pub friction: bool,
 }
 
 impl Wants {
@@ -106,6 +110,7 @@ impl Wants {
             pinv: self.pinv || o.pinv,
             tau_model: self.tau_model || o.tau_model,
             motor_ff: self.motor_ff || o.motor_ff,
+            friction: self.friction || o.friction,
         }
     }
 }
@@ -120,7 +125,7 @@ pub struct FeedLayout {
 }
 
 /// Model ports: name, kind, and whether they need [`Wants`].
-const MODEL_PORTS: [(&str, ModelTerm); 17] = [
+const MODEL_PORTS: [(&str, ModelTerm); 16] = [
     ("J", ModelTerm::J),
     ("J_r", ModelTerm::J),
     ("M", ModelTerm::M),
@@ -136,7 +141,6 @@ const MODEL_PORTS: [(&str, ModelTerm); 17] = [
     ("mu", ModelTerm::Mu),
     ("p", ModelTerm::P),
     ("Jdot_theta_dot", ModelTerm::JdotQd),
-    ("tau_friction", ModelTerm::Friction),
     ("Jinv", ModelTerm::Jinv),
 ];
 
@@ -151,13 +155,12 @@ enum ModelTerm {
     Mu,
     P,
     JdotQd,
-    Friction,
     Jinv,
     CentX,
 }
 
 impl ModelTerm {
-    const ALL: [ModelTerm; 11] = [
+    const ALL: [ModelTerm; 10] = [
         ModelTerm::J,
         ModelTerm::M,
         ModelTerm::Lambda,
@@ -166,7 +169,6 @@ impl ModelTerm {
         ModelTerm::Mu,
         ModelTerm::P,
         ModelTerm::JdotQd,
-        ModelTerm::Friction,
         ModelTerm::Jinv,
         ModelTerm::CentX,
     ];
@@ -176,7 +178,7 @@ impl ModelTerm {
             ModelTerm::J | ModelTerm::Jinv => 6 * n,
             ModelTerm::M => n * n,
             ModelTerm::Lambda => 36,
-            ModelTerm::B | ModelTerm::G | ModelTerm::Friction | ModelTerm::CentX => n,
+            ModelTerm::B | ModelTerm::G | ModelTerm::CentX => n,
             ModelTerm::Mu | ModelTerm::P | ModelTerm::JdotQd => 6,
         }
     }
@@ -207,9 +209,15 @@ const FEEDBACK_PORTS: [&str; 7] = [
     "tau_theta",
 ];
 
-/// Desired-trajectory ports, after the feedback ports in the feedback buffer
-/// (laws declare them `model`; they change every cycle with Planning's frame).
-const DESIRED_PORTS: [&str; 2] = ["tau_model", "v"];
+/// Joint speed (rad/s) over which the friction compensation ramps its Coulomb
+/// part in, instead of switching it with the sign of θ̇.
+pub const FRICTION_BAND: f64 = 1e-3;
+
+/// Model ports computed every cycle, after the feedback ports in the feedback
+/// buffer: laws declare them `model`, but they follow Planning's desired values
+/// (`tau_model`, `v`) or this cycle's θ̇ (`tau_friction`, whose Coulomb part
+/// changes sign with θ̇: a value a few cycles old kicks the arm at each reversal).
+const CYCLE_MODEL_PORTS: [&str; 3] = ["tau_model", "v", "tau_friction"];
 
 impl FeedLayout {
     fn feedback_len(&self, i: usize) -> usize {
@@ -227,14 +235,15 @@ impl FeedLayout {
         Some(start..start + self.feedback_len(k))
     }
 
-    /// The feedback-buffer range of a desired-trajectory port (`tau_model`,
-    /// `v`) and what it needs, if `name` is one.
-    pub fn desired(&self, name: &str) -> Option<(Range<usize>, Wants)> {
-        let k = DESIRED_PORTS.iter().position(|p| *p == name)?;
+    /// The feedback-buffer range of a model port computed every cycle
+    /// (`tau_model`, `v`, `tau_friction`) and what it needs, if `name` is one.
+    pub fn cycle_model(&self, name: &str) -> Option<(Range<usize>, Wants)> {
+        let k = CYCLE_MODEL_PORTS.iter().position(|p| *p == name)?;
         let start = self.plain_feedback_words() + k * self.n;
         let wants = Wants {
             tau_model: k == 0,
             motor_ff: k == 1,
+            friction: k == 2,
             ..Wants::default()
         };
         Some((start..start + self.n, wants))
@@ -248,7 +257,7 @@ impl FeedLayout {
 
     /// Words of the feedback buffer.
     pub fn feedback_words(&self) -> usize {
-        self.plain_feedback_words() + DESIRED_PORTS.len() * self.n
+        self.plain_feedback_words() + CYCLE_MODEL_PORTS.len() * self.n
     }
 
     fn term(&self, t: ModelTerm) -> Range<usize> {
@@ -351,7 +360,7 @@ impl Feed {
     pub fn desired(&mut self, d: &Desired) {
         let l = self.layout;
         if self.wants.tau_model {
-            let r = l.desired("tau_model").map_or(0..0, |(r, _)| r);
+            let r = l.cycle_model("tau_model").map_or(0..0, |(r, _)| r);
             let out = &mut self.feedback[r];
             if self.space == FeedSpace::Joint {
                 self.desired.tau_model(d, out);
@@ -360,7 +369,7 @@ impl Feed {
             }
         }
         if self.wants.motor_ff {
-            let r = l.desired("v").map_or(0..0, |(r, _)| r);
+            let r = l.cycle_model("v").map_or(0..0, |(r, _)| r);
             let m = self.model.get(l.term(ModelTerm::M)).unwrap_or(&[]);
             let g = self.model.get(l.term(ModelTerm::G)).unwrap_or(&[]);
             self.desired
@@ -415,6 +424,9 @@ impl Feed {
             self.since_model = self.since_model.saturating_add(1);
         }
         self.write_feedback(s, finite);
+        if self.wants.friction {
+            self.friction_compensation(s.qd);
+        }
         Ok(())
     }
 
@@ -466,16 +478,29 @@ impl Feed {
                 }
             }
         }
-        if let Some(dst) = words.get_mut(l.term(ModelTerm::Friction)) {
-            if self.dynamics.friction(qd, dst).is_err() {
-                dst.fill(f64::NAN);
-            }
-        }
         if self.wants.pinv {
             match self.dynamics.pseudo_inverse() {
                 Ok((jstar, _)) => put(words, ModelTerm::Jinv, &mut |i| jstar[(i / 6, i % 6)]),
                 Err(_) => put(words, ModelTerm::Jinv, &mut |_| f64::NAN),
             }
+        }
+    }
+
+    /// `tau_friction`: the torque a law adds to cancel friction at θ̇ (as it
+    /// adds `tau_gravity`), i.e. the negative of the torque friction exerts.
+    /// The Coulomb step is smoothed as tanh(θ̇/[`FRICTION_BAND`]): compensating
+    /// it with a hard sign flips ±2·T_c whenever a joint that barely moves
+    /// crosses zero velocity (52 N m on the PUMA's first joint), which a real
+    /// friction, smooth through zero, does not do. The band is the simulated
+    /// plant's (`PlantOptions::coulomb_smoothing`), so the model is nominal.
+    fn friction_compensation(&mut self, qd: &[f64]) {
+        let r = self
+            .layout
+            .cycle_model("tau_friction")
+            .map_or(0..0, |(r, _)| r);
+        let joints = &self.dynamics.robot().joints;
+        for ((x, j), v) in self.feedback[r].iter_mut().zip(joints).zip(qd) {
+            *x = -j.drive.friction_smooth(*v, FRICTION_BAND);
         }
     }
 
