@@ -120,3 +120,38 @@ fn stiffness_regulates_force_on_the_wall() {
     ];
     regulates_in(sc, "stiffness", &g);
 }
+
+/// Cartesian PID has no gravity compensation: with Kp = 10⁴ N/m the PUMA's weight
+/// (a task-space load of tens of newtons) leaves PD millimetres off where the path
+/// ends and rests, while the integral term removes that sag. Bars: PID ends within
+/// 0.5 mm and tracks within 2 mm rms; PD (Ki = 0) ends at least ten times farther off.
+#[test]
+fn pid_cartesian_removes_the_gravity_sag_pd_leaves() {
+    let final_error = |ki: Values| {
+        let mut sc = load("cartesian_tracking").unwrap();
+        sc.law.name = "pid_cartesian".into();
+        sc.law.gains = [
+            ("Kp", v([1e4, 1e4, 1e4, 5.0, 5.0, 5.0])),
+            ("Kv", v([200.0, 200.0, 200.0, 0.03, 0.03, 0.03])),
+            ("Ki", ki),
+        ]
+        .into_iter()
+        .map(|(k, x)| (k.to_string(), x))
+        .collect();
+        let res = go(&sc);
+        let last = res.log.rows.last().expect("rows");
+        let target = last.p_ref.expect("a path");
+        let e = (0..3)
+            .map(|i| (last.p[i] - target[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        (e, res.summary.tracking.cart_rms_m.unwrap())
+    };
+    let (pid, pid_rms) = final_error(v([5e4, 5e4, 5e4, 10.0, 10.0, 10.0]));
+    let (pd, _) = final_error(Values::Scalar(0.0));
+    assert!(
+        pid < 0.5e-3 && pid_rms < 2e-3,
+        "PID: end {pid} m, rms {pid_rms} m"
+    );
+    assert!(pd > 10.0 * pid, "PD ends {pd} m off, PID {pid} m");
+}
