@@ -19,8 +19,14 @@ fn go(sc: &Scenario, law: Option<String>) -> RunResult {
 
 /// Writes a law file under the target's temporary directory; returns its path.
 fn law_file(name: &str, text: &str) -> String {
+    temp_file(name, "law", text)
+}
+
+/// Writes `name.ext` (made unique per process) under the target's temporary
+/// directory; returns its path.
+fn temp_file(name: &str, ext: &str, text: &str) -> String {
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"));
-    let path = dir.join(format!("{name}-{}.law", std::process::id()));
+    let path = dir.join(format!("{name}-{}.{ext}", std::process::id()));
     std::fs::write(&path, text).expect("write law");
     path.to_string_lossy().into_owned()
 }
@@ -136,4 +142,69 @@ fn shared_rate_control_follows_the_operators_displacement() {
     assert!(dist(end, [0.03, 0.05, 0.02]) < 1e-3, "at the end: {end:?}");
     let mid = at(1.0);
     assert!(dist(mid, [0.05, 0.03, 0.0]) < 3e-3, "at 1 s: {mid:?}");
+}
+
+/// The avoidance law adds World Modeling's τ_avd = JᵀΛf* for a point obstacle
+/// 15 mm beside a straight 10 cm path (influence radius ρ₀ = 50 mm). The
+/// potential's force grows as 1/ρ², so the end effector must pass clearly
+/// farther from the obstacle than the same law with η = 0 (which passes within
+/// the PD's few millimetres of the path), and, once past ρ₀, end where it would
+/// have without the obstacle.
+#[test]
+fn avoidance_steers_the_end_effector_around_an_obstacle() {
+    let run_with = |eta: f64| {
+        let text = format!(
+            r#"
+name = "avoidance"
+duration = 2.0
+[robot]
+model = "puma560"
+q0 = [0.0, 0.7854, 3.1416, 0.0, 0.7854, 0.0]
+[law]
+name = "avoidance"
+gains = {{ Kp = [1e4, 1e4, 1e4, 5.0, 5.0, 5.0], Kv = [200.0, 200.0, 200.0, 0.03, 0.03, 0.03] }}
+[trajectory]
+space = "cartesian"
+profile = "minimum_jerk"
+period = 0.01
+lead = 0.02
+relative = true
+points = [{{ t = 0.0, z = [0.0, 0.0, 0.0] }}, {{ t = 1.5, z = [0.1, 0.0, 0.0] }}]
+[environment]
+relative = true
+obstacles = [{{ position = [0.05, 0.015, 0.0], eta = {eta}, rho0 = 0.05 }}]
+"#
+        );
+        let path = temp_file(&format!("avoidance-{eta}"), "toml", &text);
+        let res = go(&load(&path).expect("scenario"), None);
+        let p0 = res.log.rows[0].p;
+        let obstacle = [p0[0] + 0.05, p0[1] + 0.015, p0[2]];
+        let closest = res
+            .log
+            .rows
+            .iter()
+            .map(|r| {
+                (0..3)
+                    .map(|i| (r.p[i] - obstacle[i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .fold(f64::INFINITY, f64::min);
+        (closest, res.log.rows.last().expect("rows").p)
+    };
+    let (free, end_free) = run_with(0.0);
+    let (avoided, end_avoided) = run_with(1e-3);
+    assert!(
+        free < 0.02,
+        "without the potential the path passes {free} m away"
+    );
+    assert!(
+        avoided > free + 5e-3,
+        "closest {avoided} m with η, {free} m without"
+    );
+    let off = (0..3)
+        .map(|i| (end_free[i] - end_avoided[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(off < 1e-3, "the runs end {off} m apart");
 }

@@ -38,7 +38,7 @@ use crate::recorder::{Recorder, Recording};
 use crate::status::{CmdErrorReason, ServoErrorReason, Status};
 use crate::world_model::desired::Desired;
 use crate::world_model::feed::{Feed, FeedSpace, Sample};
-use crate::world_model::Robot;
+use crate::world_model::{Obstacle, Robot};
 pub use servolaw_compiler::Backend;
 use std::time::Instant;
 
@@ -73,6 +73,8 @@ pub struct ServoConfig {
     pub interpolation: Interpolation,
     /// Cycles the flight recorder keeps.
     pub recorder_cycles: usize,
+    /// Obstacles World Modeling's `tau_avd` keeps the end effector away from.
+    pub obstacles: Vec<Obstacle>,
 }
 
 impl ServoConfig {
@@ -107,6 +109,7 @@ impl ServoConfig {
             point_timeout_s: 0.5,
             interpolation: Interpolation::Linear,
             recorder_cycles: 1000,
+            obstacles: Vec::new(),
         }
     }
 }
@@ -224,6 +227,7 @@ impl ServoLevel {
         }
         let space = probe_space(law_text, n).unwrap_or(FeedSpace::Joint);
         let mut feed = Feed::new(&cfg.robot, space, cfg.model_every);
+        feed.set_obstacles(&cfg.obstacles);
         let dim = feed.layout().dim;
         let build_cfg = BuildConfig {
             frame: FrameLayout::new(dim),

@@ -104,6 +104,7 @@ fn servo_config(sc: &Scenario, robot: &Robot, opts: &RunOptions) -> Result<Servo
     if let Some(b) = sc.law.blend_cycles {
         cfg.blend_cycles = b.min(10_000);
     }
+    cfg.obstacles = sc.environment.obstacles_for(robot, &sc.robot.q0)?;
     Ok(cfg)
 }
 

@@ -8,7 +8,7 @@
 
 use crate::sim::{ContactPlane, DcMotor, Noise, Payload, PlantOptions, Push};
 use crate::world_model::desired::MotorConstants;
-use crate::world_model::Robot;
+use crate::world_model::{Obstacle, Robot};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -205,10 +205,51 @@ pub struct EnvironmentSpec {
     /// A wall plane the end effector can press into.
     #[serde(default)]
     pub wall: Option<ContactPlane>,
-    /// The wall's offset is measured from the end effector's start position
-    /// (offset −0.01: the wall is 1 cm from the start, behind the normal).
+    /// Point obstacles World Modeling's `tau_avd` steers the end effector
+    /// around (the plant does not collide with them).
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+    /// The wall's offset and the obstacles' positions are measured from the end
+    /// effector's start position (offset −0.01: the wall is 1 cm from the start,
+    /// behind the normal).
     #[serde(default)]
     pub relative: bool,
+}
+
+impl EnvironmentSpec {
+    /// The obstacles in world coordinates for `robot` starting at `q0`; a
+    /// negative or non-finite η, or a ρ₀ that is not positive, is an error.
+    pub fn obstacles_for(&self, robot: &Robot, q0: &[f64]) -> Result<Vec<Obstacle>, String> {
+        let p0 = if self.relative && !self.obstacles.is_empty() {
+            crate::world_model::Dynamics::new(robot)
+                .forward_kinematics(q0)
+                .map_err(|e| format!("initial pose: {e}"))?
+                .p
+        } else {
+            nalgebra::Vector3::zeros()
+        };
+        self.obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let ok = o.eta.is_finite()
+                    && o.eta >= 0.0
+                    && o.rho0.is_finite()
+                    && o.rho0 > 0.0
+                    && o.position.iter().all(|x| x.is_finite());
+                if !ok {
+                    return Err(format!(
+                        "environment.obstacles[{i}]: position must be finite, eta ≥ 0 and rho0 > 0"
+                    ));
+                }
+                let mut at = *o;
+                for (a, p) in at.position.iter_mut().zip(p0.iter()) {
+                    *a += p;
+                }
+                Ok(at)
+            })
+            .collect()
+    }
 }
 
 /// The plant options a scenario may set (a checked subset of [`PlantOptions`]).

@@ -23,7 +23,8 @@
 //!   at this cycle's θ̇).
 //! - **model terms** (every `model_every` cycles, and at the first good
 //!   sample): M, b, g, J, J̇q̇ and, when a bound law needs them, Λ, μ,
-//!   p, τ_cent,x = b − JᵀΛJ̇θ̇ and the pseudo-inverse J* = Jᵀ(JJᵀ)⁻¹ — all terms of one update from
+//!   p, τ_cent,x = b − JᵀΛJ̇θ̇, the obstacle-avoidance torque τ_avd = Σ JᵀΛf*
+//!   ([`Feed::set_obstacles`]) and the pseudo-inverse J* = Jᵀ(JJᵀ)⁻¹ — all terms of one update from
 //!   the same joint sample. Matrices are stored row-major. A singular Λ or JJᵀ
 //!   writes NaN into the terms that depend on it, which Execution's guard turns
 //!   into a `ServoError` for exactly the laws that use them.
@@ -33,7 +34,7 @@
 //! model update. Nothing here allocates after [`Feed::new`].
 
 use super::desired::{Desired, DesiredTerms};
-use super::{Chain, Dynamics, Pose, Robot};
+use super::{Chain, Dynamics, Obstacle, Pose, Robot};
 use nalgebra::{Matrix3, Matrix6xX};
 use std::fmt;
 use std::ops::Range;
@@ -125,7 +126,7 @@ pub struct FeedLayout {
 }
 
 /// Model ports: name, kind, and whether they need [`Wants`].
-const MODEL_PORTS: [(&str, ModelTerm); 16] = [
+const MODEL_PORTS: [(&str, ModelTerm); 17] = [
     ("J", ModelTerm::J),
     ("J_r", ModelTerm::J),
     ("M", ModelTerm::M),
@@ -136,6 +137,7 @@ const MODEL_PORTS: [(&str, ModelTerm); 16] = [
     ("b", ModelTerm::B),
     ("tau_cent", ModelTerm::B),
     ("tau_cent_x", ModelTerm::CentX),
+    ("tau_avd", ModelTerm::Avd),
     ("g", ModelTerm::G),
     ("tau_gravity", ModelTerm::G),
     ("mu", ModelTerm::Mu),
@@ -157,10 +159,11 @@ enum ModelTerm {
     JdotQd,
     Jinv,
     CentX,
+    Avd,
 }
 
 impl ModelTerm {
-    const ALL: [ModelTerm; 10] = [
+    const ALL: [ModelTerm; 11] = [
         ModelTerm::J,
         ModelTerm::M,
         ModelTerm::Lambda,
@@ -171,6 +174,7 @@ impl ModelTerm {
         ModelTerm::JdotQd,
         ModelTerm::Jinv,
         ModelTerm::CentX,
+        ModelTerm::Avd,
     ];
 
     fn len(self, n: usize) -> usize {
@@ -178,14 +182,18 @@ impl ModelTerm {
             ModelTerm::J | ModelTerm::Jinv => 6 * n,
             ModelTerm::M => n * n,
             ModelTerm::Lambda => 36,
-            ModelTerm::B | ModelTerm::G | ModelTerm::CentX => n,
+            ModelTerm::B | ModelTerm::G | ModelTerm::CentX | ModelTerm::Avd => n,
             ModelTerm::Mu | ModelTerm::P | ModelTerm::JdotQd => 6,
         }
     }
 
     fn wants(self) -> Wants {
         match self {
-            ModelTerm::Lambda | ModelTerm::Mu | ModelTerm::P | ModelTerm::CentX => Wants {
+            ModelTerm::Lambda
+            | ModelTerm::Mu
+            | ModelTerm::P
+            | ModelTerm::CentX
+            | ModelTerm::Avd => Wants {
                 task: true,
                 ..Wants::default()
             },
@@ -302,6 +310,8 @@ pub struct Feed {
     jac: Matrix6xX<f64>,
     dynamics: Dynamics,
     desired: DesiredTerms,
+    obstacles: Vec<Obstacle>,
+    avd: Vec<f64>,
     r_ref: Option<Matrix3<f64>>,
     feedback: Box<[f64]>,
     model: Box<[f64]>,
@@ -328,6 +338,8 @@ impl Feed {
             jac: Matrix6xX::zeros(n),
             dynamics: Dynamics::new(robot),
             desired: DesiredTerms::new(robot),
+            obstacles: Vec::new(),
+            avd: vec![0.0; n],
             r_ref: None,
             feedback: vec![0.0; layout.feedback_words()].into_boxed_slice(),
             model: vec![0.0; layout.model_words()].into_boxed_slice(),
@@ -375,6 +387,12 @@ impl Feed {
             self.desired
                 .motor_feedforward(d, m, g, &mut self.feedback[r]);
         }
+    }
+
+    /// The obstacles `tau_avd` keeps the end effector away from (call it off
+    /// the cycle: it allocates). `tau_avd` = Σ JᵀΛf* over them.
+    pub fn set_obstacles(&mut self, obstacles: &[Obstacle]) {
+        self.obstacles = obstacles.to_vec();
     }
 
     /// Fixes the reference orientation φ is measured from (world space).
@@ -472,6 +490,7 @@ impl Feed {
                     ModelTerm::Mu,
                     ModelTerm::P,
                     ModelTerm::CentX,
+                    ModelTerm::Avd,
                 ];
                 for term in task_terms {
                     put(words, term, &mut |_| nan);
@@ -483,6 +502,9 @@ impl Feed {
                 Ok((jstar, _)) => put(words, ModelTerm::Jinv, &mut |i| jstar[(i / 6, i % 6)]),
                 Err(_) => put(words, ModelTerm::Jinv, &mut |_| f64::NAN),
             }
+        }
+        if self.wants.task && self.has_task_terms() {
+            self.avoidance();
         }
     }
 
@@ -501,6 +523,33 @@ impl Feed {
         let joints = &self.dynamics.robot().joints;
         for ((x, j), v) in self.feedback[r].iter_mut().zip(joints).zip(qd) {
             *x = -j.drive.friction_smooth(*v, FRICTION_BAND);
+        }
+    }
+
+    /// True when the last model update produced Λ.
+    fn has_task_terms(&self) -> bool {
+        self.dynamics.terms().task.is_some()
+    }
+
+    /// `tau_avd` = Σ JᵀΛf* over the obstacles, from the last model update.
+    fn avoidance(&mut self) {
+        let r = self.layout.term(ModelTerm::Avd);
+        let Some(dst) = self.model.get_mut(r) else {
+            return;
+        };
+        dst.fill(0.0);
+        for o in &self.obstacles {
+            let at = nalgebra::Vector3::from(o.position);
+            let ok = self
+                .dynamics
+                .obstacle_avoidance(&at, o.eta, o.rho0, &mut self.avd);
+            if ok.is_err() {
+                dst.fill(f64::NAN);
+                return;
+            }
+            for (d, a) in dst.iter_mut().zip(&self.avd) {
+                *d += a;
+            }
         }
     }
 

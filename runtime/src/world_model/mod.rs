@@ -25,4 +25,4 @@ pub mod urdf;
 pub use dynamics::{Chain, Dynamics, ModelError, ModelTerms, TaskTerms};
 pub use robot::{Drive, Frame, Joint, JointKind, Robot, RobotError, BUILTIN_NAMES, MAX_JOINTS};
 pub use spatial::{Force, Inertia, Motion, Pose};
-pub use task::obstacle_force;
+pub use task::{obstacle_force, Obstacle};

@@ -43,6 +43,19 @@ impl TaskBuffers {
     }
 }
 
+/// A point obstacle World Modeling keeps the end effector away from with the
+/// note's potential (§6.2): gain η and radius of influence ρ₀.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Obstacle {
+    /// Where it is (world, m).
+    pub position: [f64; 3],
+    /// Gain η of the potential.
+    pub eta: f64,
+    /// Radius of influence ρ₀ (m); no force beyond it.
+    pub rho0: f64,
+}
+
 /// The note's obstacle potential force on a point at `x` from a point obstacle:
 /// `f* = η(1/ρ − 1/ρ0)(1/ρ²)·∂ρ/∂x` while ρ ≤ ρ0, zero beyond (and zero when the
 /// point sits on the obstacle, where the direction is undefined).
