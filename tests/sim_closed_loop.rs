@@ -2,6 +2,8 @@
 //! level with its laws against the simulated plant. Each bar is derived from the
 //! physics of the case, not copied from a run.
 
+mod sim_support;
+
 use servolaw_runtime::scenario::run::{run, RunOptions, RunResult};
 use servolaw_runtime::scenario::{load, Scenario};
 use servolaw_runtime::status::{CmdErrorReason, ServoErrorReason, Status};
@@ -20,10 +22,8 @@ fn go(sc: &Scenario, duration: Option<f64>) -> RunResult {
 /// 1 rad/s peak rate those are far below a milliradian, hence rms < 1e-3 rad.
 /// PD with the same stiffness per joint and no model must carry gravity and the
 /// inertial torques on position error: it is worse by more than a factor of 5.
-/// Its damping is lower on joints 1 and 3: their axes are nearly parallel here,
-/// so their counter-rotation moves little inertia, and a Kv near that inertia
-/// over the period makes the mode burst at the Nyquist rate (with Kv = 50 it did,
-/// at 1.1 s, and PD looked worse for the wrong reason).
+/// (Its gains, [`sim_support::panda_joint_pd`], keep every mode stable, so PD is
+/// worse for the right reason.)
 #[test]
 fn computed_torque_tracks_a_1_rad_per_s_path_and_pd_does_worse() {
     let sc = load("joint_tracking").unwrap();
@@ -40,14 +40,7 @@ fn computed_torque_tracks_a_1_rad_per_s_path_and_pd_does_worse() {
 
     let mut pd = sc.clone();
     pd.law.name = "pd".into();
-    let g = |v: [f64; 7]| servolaw_runtime::scenario::spec::Values::Vector(v.to_vec());
-    pd.law.gains.insert(
-        "Kp".into(),
-        g([600.0, 600.0, 300.0, 600.0, 250.0, 150.0, 50.0]),
-    );
-    pd.law
-        .gains
-        .insert("Kv".into(), g([30.0, 50.0, 15.0, 20.0, 10.0, 10.0, 5.0]));
+    sim_support::panda_joint_pd(&mut pd);
     let pd = go(&pd, Some(1.6));
     let pd_rms = pd.summary.tracking.joint_rms_rad.unwrap();
     assert!(

@@ -4,8 +4,9 @@
 //! is also compared with a variant that lacks the term it is about, so the term
 //! is shown to do what the note says.
 
+mod sim_support;
+
 use servolaw_runtime::scenario::run::{run, RunOptions, RunResult};
-use servolaw_runtime::scenario::spec::Values;
 use servolaw_runtime::scenario::{load, Scenario};
 use servolaw_runtime::status::Status;
 
@@ -78,8 +79,8 @@ fn computed_torque_cartesian_tracks_the_path_and_beats_dropping_jdot() {
 }
 
 /// Model-based feedforward: τ_model of the desired motion supplies every torque
-/// the nominal plant needs, so the PD loop (the per-joint gains of the PD
-/// comparison in `sim_closed_loop.rs`) only sees what the interpolation misses:
+/// the nominal plant needs, so the PD loop ([`sim_support::panda_joint_pd`])
+/// only sees what the interpolation misses:
 /// below a milliradian on the 1 rad/s path. The same PD without the model carries
 /// gravity and inertia on its error, several times worse.
 ///
@@ -91,14 +92,7 @@ fn computed_torque_cartesian_tracks_the_path_and_beats_dropping_jdot() {
 #[test]
 fn model_feedforward_tracks_the_joint_path_and_pd_alone_does_not() {
     let mut sc = load("joint_tracking").unwrap();
-    let g = |v: [f64; 7]| Values::Vector(v.to_vec());
-    sc.law.gains.insert(
-        "Kp".into(),
-        g([600.0, 600.0, 300.0, 600.0, 250.0, 150.0, 50.0]),
-    );
-    sc.law
-        .gains
-        .insert("Kv".into(), g([30.0, 50.0, 15.0, 20.0, 10.0, 10.0, 5.0]));
+    sim_support::panda_joint_pd(&mut sc);
     let text = shipped("model_feedforward");
     let variant = text.replace(" + zd_ddot;", ";");
     assert_ne!(variant, text, "the θ̈_d term was found and dropped");
