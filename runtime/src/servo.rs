@@ -14,7 +14,11 @@
 //! - Before the first point arrives no law runs; the safe output goes out.
 //! - Points must name the running law or one whose swap is pending
 //!   (`CmdError(UnknownAlgorithm)` otherwise); laws change with
-//!   [`ServoLevel::request_swap`], which compiles off the cycle thread.
+//!   [`ServoLevel::request_swap`], which compiles off the cycle thread, or
+//!   with [`ServoLevel::stage`] for a law the caller built off the cycle
+//!   thread. A swap is decided by Execution at the staged cycle, not by the
+//!   names in the points; names only gate which points are accepted, and
+//!   tell the laws apart in events and logs.
 //! - Feedback that is not fresh for `stale_after_s`, a sample of the wrong
 //!   size, or a non-finite value anywhere in a law's inputs or outputs latch a
 //!   `ServoError`: the safe output goes out until [`ServoLevel::clear_servo_error`].
@@ -26,7 +30,8 @@
 
 use crate::execution::swap::{build, probe_space, BuildConfig, CompileRequest, Outcome, Worker};
 use crate::execution::{
-    ExecConfig, ExecReport, Execution, Gate, Limits, Rejection, SafeOutput, Sources, SwapEvent,
+    ExecConfig, ExecReport, Execution, Gate, Limits, Loaded, Rejection, SafeOutput, Sources,
+    SwapEvent,
 };
 use crate::interfaces::{
     Cz, Frame, FrameLayout, LawName, OperatorCommand, OperatorData, PrimitiveCommand,
@@ -396,6 +401,21 @@ impl ServoLevel {
         if !self.worker.request(req) {
             self.cmd_error = Some(CmdErrorReason::LawRejected);
         }
+    }
+
+    /// The settings laws are built with here, so that a caller can build one
+    /// off the cycle thread ([`crate::execution::swap::build`]) and hand it to
+    /// [`Self::stage`].
+    pub fn build_config(&self) -> BuildConfig {
+        self.build
+    }
+
+    /// Stages `law`, built with [`Self::build_config`] off the cycle thread, to
+    /// take over at cycle `at_cycle`, exactly as a compiled [`Self::request_swap`]
+    /// would be: shadow admission first, then the blend. Compiles nothing and
+    /// never blocks, so a real-time cycle may call it (`servolaw serve` does).
+    pub fn stage(&mut self, law: Box<Loaded>, at_cycle: u64) {
+        self.take_outcome(Outcome::Ready { law, at_cycle });
     }
 
     /// Waits for the next compile outcome and stages it (stepped mode, so

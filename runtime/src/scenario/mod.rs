@@ -4,17 +4,22 @@
 //! - [`trajectory`]: Primitive's quintic / minimum-jerk via-point paths.
 //! - [`primitive`]: the simulated Primitive, sending the path as timed points.
 //! - [`run`]: the closed loop — Primitive, the servo level and the plant, cycle by cycle.
+//! - [`live`]: the same loop handed out one cycle at a time ([`live::Session`]),
+//!   and law versions built off the cycle thread for a live reload.
 //! - [`summary`]: tracking, torque, force, status and timing numbers of a run.
+//! - [`tally`]: the same numbers as running totals, for runs without a log.
 //! - [`log`]: the per-cycle record of a run and its CSV form.
 //!
 //! The shipped scenarios (`scenarios/*.toml`) and laws (`algorithms/*.law`) are
 //! embedded, so `servolaw sim` needs no files.
 
+pub mod live;
 pub mod log;
 pub mod primitive;
 pub mod run;
 pub mod spec;
 pub mod summary;
+pub mod tally;
 pub mod trajectory;
 
 pub use spec::Scenario;

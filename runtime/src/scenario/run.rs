@@ -12,20 +12,25 @@
 //! The sensed joint torque τ_θ is the torque applied in the previous cycle, and
 //! the force/torque sensor reports the force the arm exerts on the environment
 //! (minus the plant's contact force), the sign the force laws are written for.
+//!
+//! [`run`] drives the loop to the end; [`super::live::Session`] hands it out one
+//! cycle at a time. In [`Mode::Live`] an ordinary cycle allocates nothing of its
+//! own (no log row; running totals instead, buffers reused), and scenario swaps
+//! are compiled before the first cycle instead of being waited for on it.
 
+use super::live::{InFlight, Prepared};
 use super::log::{Log, Row};
-use super::primitive::{Change, LawSpace, Primitive};
-use super::spec::{Action, Profile, Scenario};
+use super::primitive::{Change, Primitive};
+use super::spec::{Action, Scenario};
 use super::summary::{self, EventRecord, ForceTarget, Summary, SwapRecord};
-use super::trajectory::Trajectory;
-use crate::interfaces::{Cz, OpAlgorithm, OperatorCommand, OperatorData, Source};
-use crate::servo::{Backend, Event, ServoConfig, ServoLevel};
+use super::tally::{Cycle, Tally};
+use super::trajectory::{PathSample, Trajectory};
+use crate::interfaces::{LawName, OperatorData};
+use crate::servo::{Event, ServoLevel};
 use crate::sim::{Plant, Push};
 use crate::status::Status;
 use crate::world_model::feed::Sample;
 use crate::world_model::Robot;
-use servolaw_compiler::pipeline::{compile, Compiled, Options, Sources};
-use servolaw_lang::ast::SpaceSpec;
 
 /// Choices made outside the scenario file (the command line).
 #[derive(Clone, Debug, Default)]
@@ -38,6 +43,22 @@ pub struct RunOptions {
     pub duration: Option<f64>,
     /// Runs laws in the interpreter instead of the JIT.
     pub interpreter: bool,
+}
+
+/// How a loop is driven.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Every cycle kept in the log; scenario swaps compiled when they are
+    /// requested and waited for, so runs repeat exactly (`servolaw sim`).
+    Stepped,
+    /// No per-cycle log, only running totals; scenario swaps compiled before
+    /// the first cycle and staged at their time, so no cycle waits for a
+    /// compile (`servolaw serve`). With `scenario_swaps: false` the scenario's
+    /// `swap` and `bad_law` events are left out (the caller brings its own laws).
+    Live {
+        /// Keep the scenario's law-swap events.
+        scenario_swaps: bool,
+    },
 }
 
 /// A finished run.
@@ -53,120 +74,16 @@ pub struct RunResult {
     pub reflex_cycle: Option<usize>,
 }
 
-/// A law compiled here for its op report, its space and its `L` parameter.
-fn compile_law(name: &str, text: &str, n: usize) -> Result<Compiled, String> {
-    let src = Sources::new(name, text, servolaw_stdlib::SOURCES);
-    let mut opts = Options::default();
-    opts.sizes.insert("n".into(), n);
-    compile(&src, &opts).map_err(|d| {
-        let text = servolaw_lang::render::human(&src.map, &d, false);
-        format!("law `{name}` does not compile:\n{text}")
-    })
-}
-
-fn law_space(c: &Compiled) -> Result<LawSpace, String> {
-    match c.law.space {
-        SpaceSpec::Motor => Ok(LawSpace::Motor),
-        SpaceSpec::Joint => Ok(LawSpace::Joint),
-        SpaceSpec::World { task_frame: false } => Ok(LawSpace::World),
-        _ => Err(format!(
-            "law `{}`: `sim` runs motor, joint and world-space laws",
-            c.law.name
-        )),
-    }
-}
-
-/// The reflex limit L of a law, if it declares one.
-fn reflex_limit(c: &Compiled) -> Option<Vec<f64>> {
-    c.law
-        .ports
-        .iter()
-        .find(|p| p.name == "L" && p.class == servolaw_lang::ast::PortClass::Param)
-        .and_then(|p| p.value.clone())
-}
-
-/// Servo settings for the scenario.
-fn servo_config(sc: &Scenario, robot: &Robot, opts: &RunOptions) -> Result<ServoConfig, String> {
-    let mut cfg = ServoConfig::new(robot.clone());
-    cfg.rate_hz = sc.rate_hz;
-    cfg.interpolation = crate::planning::Interpolation::CubicHermite;
-    cfg.backend = if opts.interpreter {
-        Backend::Interp
-    } else {
-        Backend::Jit
-    };
-    if let Some(l) = &sc.law.torque_limit {
-        cfg.torque_limit = l.expand(robot.n(), "torque_limit")?;
-    }
-    if let Some(m) = sc.law.model_every {
-        cfg.model_every = m.max(1);
-    }
-    if let Some(b) = sc.law.blend_cycles {
-        cfg.blend_cycles = b.min(10_000);
-    }
-    Ok(cfg)
-}
-
-/// Checks the numbers a run cannot do without.
-fn check(sc: &Scenario, robot: &Robot, duration: f64) -> Result<(), String> {
-    if !(duration.is_finite() && duration > 0.0 && duration <= 3600.0) {
-        return Err(format!("duration {duration} s must be in (0, 3600]"));
-    }
-    if !(sc.rate_hz.is_finite() && (10.0..=100_000.0).contains(&sc.rate_hz)) {
-        return Err(format!("rate_hz {} must be in [10, 100000]", sc.rate_hz));
-    }
-    let n = robot.n();
-    if sc.robot.q0.len() != n || sc.robot.qd0.as_ref().is_some_and(|v| v.len() != n) {
-        return Err(format!(
-            "robot.q0 and robot.qd0 need {n} values for `{}`",
-            robot.name
-        ));
-    }
-    if sc.events.iter().any(|e| !e.t.is_finite() || e.t < 0.0) {
-        return Err("every event needs a finite time t ≥ 0".into());
-    }
-    Ok(())
-}
-
 /// Runs scenario `sc` with `opts`, calling `progress(cycle, cycles)` now and then.
 pub fn run(
     sc: &Scenario,
     opts: &RunOptions,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<RunResult, String> {
-    let robot_spec = opts.robot.clone().unwrap_or_else(|| sc.robot.model.clone());
-    let mut robot = Robot::builtin_or_load(&robot_spec).map_err(|e| e.to_string())?;
-    if let Some(g) = sc.robot.gravity {
-        robot.gravity = nalgebra::Vector3::from(g);
-    }
-    let duration = opts.duration.unwrap_or(sc.duration);
-    check(sc, &robot, duration)?;
-    let (law_name, law_text) =
-        super::scenario_law(sc, opts.law.as_deref().unwrap_or(&sc.law.name))?;
-    let compiled = compile_law(&law_name, &law_text, robot.n())?;
-    let space = law_space(&compiled)?;
-    let servo = ServoLevel::new(servo_config(sc, &robot, opts)?, &law_name, &law_text)?;
-    let q0 = sc.robot.q0.clone();
-    let mut primitive = Primitive::new(sc, &robot, space, servo.dim(), &law_name, &q0)?;
-    for e in &sc.events {
-        let change = match &e.action {
-            Action::Swap { law, gains } => {
-                Change::Law(super::scenario_law(sc, law)?.0, gains.clone())
-            }
-            Action::Gains { gains } => Change::Gains(gains.clone()),
-            Action::Selection { s, sp, fd } => Change::Selection(s.clone(), sp.clone(), fd.clone()),
-            _ => continue,
-        };
-        primitive.schedule(e.t, change);
-    }
-    let mut lp = Loop::new(sc, robot, servo, primitive, &law_name, duration)?;
-    lp.limit = reflex_limit(&compiled);
-    if let Some(op) = &sc.operator {
-        lp.operator = Some(operator(&mut lp.servo, op, &law_name)?);
-    }
-    let cycles = lp.cycles;
+    let mut session = super::live::Session::new(sc, opts, Mode::Stepped)?;
+    let cycles = session.cycles();
     for k in 0..cycles {
-        if !lp.cycle(k)? {
+        if !session.cycle()? {
             break;
         }
         if k % 200 == 0 {
@@ -174,43 +91,71 @@ pub fn run(
         }
     }
     progress(cycles, cycles);
-    let ops = serde_json::to_value(compiled.report.total).ok();
-    Ok(lp.finish(sc, &law_name, ops))
+    Ok(session.finish())
+}
+
+/// A scenario swap built before the first cycle (live mode): asked for at
+/// cycle `ask` to take over at `at`, or the name and message of why it failed.
+struct Ahead {
+    ask: u64,
+    at: u64,
+    built: Result<Prepared, (String, String)>,
 }
 
 /// The state of a run between cycles.
-struct Loop {
-    scenario: Scenario,
-    robot: Robot,
-    servo: ServoLevel,
-    primitive: Primitive,
+pub(super) struct Loop {
+    pub(super) scenario: Scenario,
+    pub(super) robot: Robot,
+    pub(super) servo: ServoLevel,
+    pub(super) primitive: Primitive,
     plant: Plant,
     plant_opts: crate::sim::PlantOptions,
-    dt: f64,
-    cycles: u64,
+    pub(super) dt: f64,
+    pub(super) cycles: u64,
+    /// The next cycle to run.
+    pub(super) k: u64,
     events: Vec<(u64, Action)>,
     next_event: usize,
     swap_requests: Vec<(u64, String, String)>,
-    log: Log,
-    records: Vec<EventRecord>,
-    swaps: Vec<(usize, SwapRecord)>,
+    /// Live mode: the scenario's swaps, built before the first cycle.
+    prepared: Vec<Ahead>,
+    /// A swap staged by this loop (live mode) and not yet taken over.
+    pub(super) in_flight: Option<InFlight>,
+    pub(super) log: Log,
+    /// False in live mode: no log rows, the tally only.
+    pub(super) keep_rows: bool,
+    pub(super) tally: Tally,
+    pub(super) records: Vec<EventRecord>,
+    pub(super) swaps: Vec<(usize, SwapRecord)>,
+    pub(super) rejected: u32,
     cycle_ns: Vec<u64>,
     tau_applied: Vec<f64>,
+    /// This cycle's sample and command (reused, so a cycle allocates nothing).
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    tau: Vec<f64>,
+    zd: Vec<f64>,
     nan_until: f64,
     stale_until: f64,
     clear_at: Option<f64>,
     last_q: Vec<f64>,
     last_qd: Vec<f64>,
-    last_status: Option<Status>,
-    limit: Option<Vec<f64>>,
+    pub(super) last_status: Option<Status>,
+    pub(super) last_law: LawName,
+    pub(super) limit: Option<Vec<f64>>,
     reflex_cycle: Option<usize>,
     sink: Vec<Event>,
     /// The operator's recorded path (offsets in the law's space), if any.
-    operator: Option<Trajectory>,
+    pub(super) operator: Option<Trajectory>,
+    op_sample: PathSample,
+    op_data: OperatorData,
+    /// The starting law's name and op totals.
+    pub(super) law_name: String,
+    pub(super) ops: Option<serde_json::Value>,
 }
 
 impl Loop {
-    fn new(
+    pub(super) fn new(
         sc: &Scenario,
         robot: Robot,
         servo: ServoLevel,
@@ -269,13 +214,16 @@ impl Loop {
                 _ => None,
             })
             .collect();
+        let joint = primitive.joint_path();
         let mut log = Log {
             n,
-            ref_dim: if primitive.joint_path() { n } else { 3 },
+            ref_dim: if joint { n } else { 3 },
             ..Log::default()
         };
         log.law_index(law);
         let cycles = (duration / dt).round().max(1.0) as u64;
+        let dim = servo.dim();
+        let first = servo.law();
         Ok(Loop {
             servo,
             primitive,
@@ -283,30 +231,45 @@ impl Loop {
             plant_opts,
             dt,
             cycles,
+            k: 0,
             events,
             next_event: 0,
             swap_requests,
+            prepared: Vec::new(),
+            in_flight: None,
             log,
+            keep_rows: true,
+            tally: Tally::new(n, force_target(sc), dt),
             records: Vec::new(),
             swaps: Vec::new(),
+            rejected: 0,
             cycle_ns: Vec::with_capacity(cycles as usize),
             tau_applied: vec![0.0; n],
+            q: sc.robot.q0.clone(),
+            qd: qd0.clone(),
+            tau: vec![0.0; n],
+            zd: Vec::with_capacity(n.max(6)),
             nan_until: f64::NEG_INFINITY,
             stale_until: f64::NEG_INFINITY,
             clear_at: None,
             last_q: sc.robot.q0.clone(),
             last_qd: qd0,
             last_status: None,
+            last_law: first,
             limit: None,
             reflex_cycle: None,
-            sink: Vec::new(),
+            sink: Vec::with_capacity(64),
             operator: None,
+            op_sample: PathSample::zeros(dim),
+            op_data: OperatorData::zeros(dim),
+            law_name: law.to_string(),
+            ops: None,
             scenario: sc.clone(),
             robot,
         })
     }
 
-    fn note(&mut self, t: f64, kind: &str, detail: impl Into<String>) {
+    pub(super) fn note(&mut self, t: f64, kind: &str, detail: impl Into<String>) {
         self.records.push(EventRecord {
             t,
             kind: kind.into(),
@@ -314,8 +277,10 @@ impl Loop {
         });
     }
 
-    /// One cycle; false when the run has to stop (the plant diverged).
-    fn cycle(&mut self, k: u64) -> Result<bool, String> {
+    /// Runs the next cycle; false when the run has to stop (the plant diverged).
+    pub(super) fn cycle(&mut self) -> Result<bool, String> {
+        let k = self.k;
+        self.k += 1;
         let t = k as f64 * self.dt;
         self.apply_events(k, t)?;
         self.send_points(t)?;
@@ -328,26 +293,30 @@ impl Loop {
             self.note(t, "clear", "Primitive cleared the servo error");
         }
         self.operator_data(t);
-        let (q, qd) = self.sensed(t);
-        let fresh = t >= self.stale_until;
+        self.sense(t);
         let w = self.plant.wrench();
         let sample = Sample {
-            q: &q,
-            qd: &qd,
+            q: &self.q,
+            qd: &self.qd,
             wrench: [-w[0], -w[1], -w[2], -w[3], -w[4], -w[5]],
             tau_theta: Some(&self.tau_applied),
-            fresh,
+            fresh: t >= self.stale_until,
         };
         let report = self.servo.step(t, &sample);
-        let (tau, status, saturated) = (report.tau.to_vec(), report.status, report.saturated);
-        let law = report.law.as_str().to_string();
-        self.cycle_ns.push(report.cycle_ns);
+        self.tau.clear();
+        self.tau.extend_from_slice(&report.tau);
+        let (status, saturated, law) = (report.status, report.saturated, report.law);
+        if self.keep_rows {
+            self.cycle_ns.push(report.cycle_ns);
+        }
+        self.tally.time(report.cycle_ns);
         self.take_events(t, k as usize);
-        self.mark_reflex(k as usize, &law);
+        self.mark_reflex(k as usize, law);
         self.status_change(t, status);
-        self.record(t, &tau, status, &law, saturated);
-        self.tau_applied.copy_from_slice(&tau);
-        if let Err(e) = self.plant.step(&tau, self.dt) {
+        self.record(t, status, law, saturated);
+        self.last_law = law;
+        self.tau_applied.clone_from(&self.tau);
+        if let Err(e) = self.plant.step(&self.tau, self.dt) {
             self.note(t, "plant", format!("the plant stopped: {e}"));
             return Ok(false);
         }
@@ -357,47 +326,55 @@ impl Loop {
     /// Hands this cycle's operator device data to the servo level.
     fn operator_data(&mut self, t: f64) {
         let Some(op) = &self.operator else { return };
-        let s = op.eval(t);
-        let data = OperatorData {
-            f_o: vec![0.0; s.p.len()],
-            z_o: s.p,
-            z_o_dot: s.v,
-            z_o_ddot: s.a,
-        };
-        if let Err(e) = self.servo.set_operator_data(&data) {
+        op.eval_into(t, &mut self.op_sample);
+        let (s, d) = (&self.op_sample, &mut self.op_data);
+        d.z_o.clone_from(&s.p);
+        d.z_o_dot.clone_from(&s.v);
+        d.z_o_ddot.clone_from(&s.a);
+        d.f_o.iter_mut().for_each(|f| *f = 0.0);
+        if let Err(e) = self.servo.set_operator_data(&self.op_data) {
             self.note(t, "operator", format!("device data refused: {e}"));
         }
     }
 
-    /// The joint sample, corrupted while a feedback fault lasts.
-    fn sensed(&mut self, t: f64) -> (Vec<f64>, Vec<f64>) {
+    /// This cycle's joint sample into `q`, `qd`, corrupted while a feedback
+    /// fault lasts.
+    fn sense(&mut self, t: f64) {
         if t < self.stale_until {
-            return (self.last_q.clone(), self.last_qd.clone());
+            self.q.clone_from(&self.last_q);
+            self.qd.clone_from(&self.last_qd);
+            return;
         }
-        let mut q = self.plant.measured_q().to_vec();
-        let qd = self.plant.measured_qd().to_vec();
-        self.last_q.clone_from(&q);
-        self.last_qd.clone_from(&qd);
-        if t < self.nan_until {
-            q[0] = f64::NAN;
+        self.q.clear();
+        self.q.extend_from_slice(self.plant.measured_q());
+        self.qd.clear();
+        self.qd.extend_from_slice(self.plant.measured_qd());
+        self.last_q.clone_from(&self.q);
+        self.last_qd.clone_from(&self.qd);
+        if let (true, Some(q0)) = (t < self.nan_until, self.q.first_mut()) {
+            *q0 = f64::NAN;
         }
-        (q, qd)
     }
 
-    /// Asks for each law swap 50 cycles before its time and waits for the compile.
+    /// Asks for each law swap 50 cycles before its time: stepped, compiled now
+    /// and waited for; live, staged from what [`Self::prepare_swaps`] built.
     fn request_swaps(&mut self, k: u64, t: f64) -> Result<(), String> {
+        let due_at = |(c, name, text): &(u64, String, String)| {
+            // A broken law is sent at its own time: its failure is the event.
+            let ahead = if text.is_empty() || name != "broken" {
+                SWAP_AHEAD
+            } else {
+                0
+            };
+            c.saturating_sub(ahead) == k
+        };
+        if !self.keep_rows {
+            return self.stage_prepared(k, t);
+        }
         let due: Vec<_> = self
             .swap_requests
             .iter()
-            .filter(|(c, name, text)| {
-                // A broken law is sent at its own time: its failure is the event.
-                let ahead = if text.is_empty() || name != "broken" {
-                    SWAP_AHEAD
-                } else {
-                    0
-                };
-                c.saturating_sub(ahead) == k
-            })
+            .filter(|r| due_at(r))
             .cloned()
             .collect();
         for (at, name, text) in due {
@@ -413,6 +390,53 @@ impl Loop {
         Ok(())
     }
 
+    /// Live mode: builds every scenario swap now, before the first cycle, each
+    /// to be staged when [`Self::request_swaps`] would have asked for it.
+    pub(super) fn prepare_swaps(&mut self) -> Result<(), String> {
+        let cfg = self.servo.build_config();
+        for (at, name, text) in std::mem::take(&mut self.swap_requests) {
+            let broken = name == "broken" && !text.is_empty();
+            let ask = if broken {
+                at
+            } else {
+                at.saturating_sub(SWAP_AHEAD)
+            };
+            let (name, text) = if text.is_empty() {
+                super::scenario_law(&self.scenario, &name)?
+            } else {
+                (name, text)
+            };
+            let built = super::live::prepare(&cfg, &name, &text).map_err(|m| (name, m));
+            self.prepared.push(Ahead { ask, at, built });
+        }
+        self.prepared.sort_by_key(|p| p.ask);
+        Ok(())
+    }
+
+    /// Live mode: stages the prepared swaps asked for by cycle `k` (or notes
+    /// why one could not be built, as a failed compile is noted).
+    fn stage_prepared(&mut self, k: u64, t: f64) -> Result<(), String> {
+        while self.prepared.first().is_some_and(|p| p.ask <= k) {
+            let Ahead { at, built, .. } = self.prepared.remove(0);
+            match built {
+                Ok(p) => {
+                    let name = p.law_name();
+                    self.servo.stage(p.into_loaded(), at);
+                    self.in_flight = Some(InFlight {
+                        law: name,
+                        t_at: at as f64 * self.dt,
+                        revert: None,
+                    });
+                    self.note(t, "swap_request", format!("{name} asked for cycle {at}"));
+                }
+                Err((name, message)) => {
+                    let first = message.lines().next().unwrap_or("");
+                    self.note(t, "compile_failed", format!("{name}: {first}"));
+                }
+            }
+        }
+        Ok(())
+    }
     fn apply_events(&mut self, k: u64, t: f64) -> Result<(), String> {
         while let Some((c, a)) = self.events.get(self.next_event).cloned() {
             if c > k {
@@ -504,10 +528,15 @@ impl Loop {
     }
 
     fn take_events(&mut self, t: f64, k: usize) {
-        self.servo.flush_events(&mut self.sink);
-        for e in std::mem::take(&mut self.sink) {
+        // Drained rather than taken, so the sink keeps its capacity.
+        let mut sink = std::mem::take(&mut self.sink);
+        self.servo.flush_events(&mut sink);
+        for e in sink.drain(..) {
             match e {
                 Event::Swapped(s) => {
+                    if self.in_flight.is_some_and(|f| f.law == s.to) {
+                        self.in_flight = None;
+                    }
                     let rec = SwapRecord {
                         t,
                         from: s.from.to_string(),
@@ -520,7 +549,11 @@ impl Loop {
                     let first = message.lines().next().unwrap_or("").to_string();
                     self.note(t, "compile_failed", format!("{name}: {first}"));
                 }
-                Event::Rejected(r) => self.note(t, "rejected", format!("{r:?}")),
+                Event::Rejected(r) => {
+                    self.rejected += 1;
+                    self.revert(r.law);
+                    self.note(t, "rejected", format!("{r:?}"));
+                }
                 Event::ServoError { reason, .. } => self.note(t, "servo_error", reason.to_string()),
                 Event::Compiled { law, at_cycle } => {
                     self.note(t, "compiled", format!("{law} staged for cycle {at_cycle}"))
@@ -528,12 +561,27 @@ impl Loop {
                 Event::Recording(_) => {}
             }
         }
+        self.sink = sink;
+    }
+
+    /// A staged law of ours was refused: Primitive goes back to naming the law
+    /// that runs from the swap time on, so its points stay acceptable.
+    fn revert(&mut self, law: LawName) {
+        let Some(f) = self.in_flight.filter(|f| f.law == law) else {
+            return;
+        };
+        self.in_flight = None;
+        if let Some(name) = f.revert {
+            let name = name.as_str().to_string();
+            self.primitive
+                .schedule(f.t_at, Change::Law(name, Default::default()));
+        }
     }
 
     /// Marks the first cycle a law with a limit L sees |τ_θ,i| ≥ L_i.
-    fn mark_reflex(&mut self, k: usize, law: &str) {
+    fn mark_reflex(&mut self, k: usize, law: LawName) {
         let Some(l) = &self.limit else { return };
-        if self.reflex_cycle.is_some() || law != self.log.law_name(0) {
+        if self.reflex_cycle.is_some() || law.as_str() != self.log.law_name(0) {
             return;
         }
         if self.tau_applied.iter().zip(l).any(|(t, l)| t.abs() >= *l) {
@@ -556,19 +604,21 @@ impl Loop {
         self.last_status = Some(s);
     }
 
-    fn record(&mut self, t: f64, tau: &[f64], status: Status, law: &str, saturated: bool) {
-        let law = self.log.law_index(law);
-        let mut p_ref = self.primitive.reference_position(t);
+    /// Keeps this cycle: the reference (with the operator's offset), the arm,
+    /// the command and the status, as a log row and in the running totals.
+    fn record(&mut self, t: f64, status: Status, law: LawName, saturated: bool) {
         let joint = self.primitive.joint_path();
-        let mut zd = self.primitive.reference(t).p.clone();
+        let mut p_ref = self.primitive.reference_position(t);
+        self.zd.clone_from(&self.primitive.reference(t).p);
         if let Some(op) = &self.operator {
             // Shared rate: the servo follows z_d + ∫ż_o, the operator's offset.
-            let o = op.eval(t).p;
-            for (z, o) in zd.iter_mut().zip(&o) {
+            op.eval_into(t, &mut self.op_sample);
+            let o = &self.op_sample.p;
+            for (z, o) in self.zd.iter_mut().zip(o) {
                 *z += o;
             }
             if let (Some(p), false) = (p_ref.as_mut(), joint) {
-                for (z, o) in p.iter_mut().zip(&o) {
+                for (z, o) in p.iter_mut().zip(o) {
                     *z += o;
                 }
             }
@@ -576,19 +626,32 @@ impl Loop {
         let pose = self.plant.ee_pose();
         let p = [pose.p.x, pose.p.y, pose.p.z];
         let w = self.plant.wrench();
+        let force = [w[0], w[1], w[2]];
+        let q = self.plant.q();
+        let zd = if joint { &self.zd[..] } else { &[] };
+        let c = Cycle {
+            q,
+            zd,
+            p,
+            p_ref,
+            tau: &self.tau,
+            force,
+            status,
+        };
+        self.tally.add(&c);
+        if !self.keep_rows {
+            return;
+        }
+        let law = self.log.law_index(law.as_str());
         self.log.rows.push(Row {
             t,
-            q: self.plant.q().to_vec(),
+            q: q.to_vec(),
             qd: self.plant.qd().to_vec(),
-            z: if joint {
-                self.plant.q().to_vec()
-            } else {
-                p.to_vec()
-            },
-            zd,
-            tau: tau.to_vec(),
+            z: if joint { q.to_vec() } else { p.to_vec() },
+            zd: self.zd.clone(),
+            tau: self.tau.clone(),
             tau_theta: self.tau_applied.clone(),
-            force: [w[0], w[1], w[2]],
+            force,
             p,
             p_ref,
             status,
@@ -597,26 +660,50 @@ impl Loop {
         });
     }
 
-    fn finish(self, sc: &Scenario, law: &str, ops: Option<serde_json::Value>) -> RunResult {
-        let target = force_target(sc);
-        let period_ns = (self.dt * 1e9) as u64;
-        let (cycle_ns, misses) = summary::timing(self.cycle_ns, period_ns);
-        let summary = Summary {
+    /// The summary of the cycles run so far: from the log in stepped mode,
+    /// from the running totals in live mode.
+    pub(super) fn summary(&self) -> Summary {
+        let sc = &self.scenario;
+        let cycles = self.tally.cycles();
+        let (tracking, torque, force, status_counts, (cycle_ns, misses)) = if self.keep_rows {
+            let period_ns = (self.dt * 1e9) as u64;
+            (
+                summary::tracking(&self.log, self.primitive.joint_path()),
+                summary::torque(&self.log),
+                force_target(sc).map(|t| summary::force(&self.log, t)),
+                summary::status_counts(&self.log),
+                summary::timing(self.cycle_ns.clone(), period_ns),
+            )
+        } else {
+            let t = &self.tally;
+            (
+                t.tracking(),
+                t.torque(),
+                t.force(),
+                t.status_counts(),
+                t.timing(),
+            )
+        };
+        Summary {
             scenario: sc.name.clone(),
-            law: law.to_string(),
+            law: self.law_name.clone(),
             robot: self.robot.name.clone(),
-            duration_s: self.log.rows.len() as f64 * self.dt,
-            cycles: self.log.rows.len() as u64,
-            tracking: summary::tracking(&self.log, self.primitive.joint_path()),
-            torque: summary::torque(&self.log),
-            force: target.map(|t| summary::force(&self.log, t)),
-            status_counts: summary::status_counts(&self.log),
-            events: self.records,
+            duration_s: cycles as f64 * self.dt,
+            cycles,
+            tracking,
+            torque,
+            force,
+            status_counts,
+            events: self.records.clone(),
             swaps: self.swaps.iter().map(|s| s.1.clone()).collect(),
             deadline_misses: misses,
             cycle_ns,
-            ops,
-        };
+            ops: self.ops.clone(),
+        }
+    }
+
+    pub(super) fn finish(self) -> RunResult {
+        let summary = self.summary();
         RunResult {
             log: self.log,
             summary,
@@ -626,57 +713,15 @@ impl Loop {
     }
 }
 
-/// Sets the operator's command (shared rate, Primitive's gains and law) and
-/// returns the operator's path. Samples are offsets from the start in the law's space.
-fn operator(
-    servo: &mut ServoLevel,
-    op: &super::spec::OperatorSpec,
-    law: &str,
-) -> Result<Trajectory, String> {
-    let mode = match op.mode.as_str() {
-        "shared_rate" => OpAlgorithm::SharedRate {
-            gains_from: Source::Primitive,
-        },
-        other => {
-            return Err(format!(
-                "operator.mode `{other}`: `sim` plays back shared_rate"
-            ))
-        }
-    };
-    let dim = servo.dim();
-    let c_o = if dim == 6 { Cz::World } else { Cz::Joint };
-    let cmd = OperatorCommand {
-        c_o,
-        r_o: None,
-        gains: Default::default(),
-        s: None,
-        sp: None,
-        op_algorithm: mode,
-        op_law: law.to_string(),
-    };
-    servo
-        .set_operator(&cmd)
-        .map_err(|e| format!("operator command refused: {e}"))?;
-    let pts: Vec<(f64, Vec<f64>)> = op.samples.iter().map(|p| (p.t, p.z.clone())).collect();
-    let tr = Trajectory::new(&pts, Profile::Quintic).map_err(|e| format!("operator: {e}"))?;
-    if tr.dim() != dim {
-        return Err(format!(
-            "operator samples need {dim} values, have {}",
-            tr.dim()
-        ));
-    }
-    Ok(tr)
-}
-
 /// Swaps are requested this many cycles before they take over.
-const SWAP_AHEAD: u64 = 50;
+pub const SWAP_AHEAD: u64 = 50;
 
 /// The law sent by a `bad_law` event without text: a shape error.
 const BROKEN: &str = "law broken {\n    space joint;\n    rate 1 kHz;\n    in zd : vec[n];\n    feedback z : vec[3];\n    out tau_act : vec[n];\n    tau_act = zd - z;\n}\n";
 
 /// The force a scenario regulates: f_d along the wall's normal, if both exist and
 /// S selects a force axis.
-fn force_target(sc: &Scenario) -> Option<ForceTarget> {
+pub(super) fn force_target(sc: &Scenario) -> Option<ForceTarget> {
     let wall = sc.environment.wall.as_ref()?;
     let fd = sc.law.fd.as_ref()?.expand(6, "fd").ok()?;
     let norm = wall.normal.iter().map(|v| v * v).sum::<f64>().sqrt();
