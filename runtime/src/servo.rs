@@ -382,7 +382,13 @@ impl ServoLevel {
     /// when the sizes are right).
     pub fn set_operator_data(&mut self, data: &OperatorData) -> Result<(), CmdErrorReason> {
         data.validate(self.dim())?;
-        self.operator.clone_from(data);
+        // Field by field: a derived `clone_from` is `*self = data.clone()`,
+        // which allocates every vector anew.
+        let o = &mut self.operator;
+        o.z_o.clone_from(&data.z_o);
+        o.z_o_dot.clone_from(&data.z_o_dot);
+        o.z_o_ddot.clone_from(&data.z_o_ddot);
+        o.f_o.clone_from(&data.f_o);
         self.has_operator = true;
         Ok(())
     }

@@ -135,6 +135,8 @@ pub struct Progress {
     pub p99_ns: u64,
     /// Swaps that took over so far.
     pub swaps: u32,
+    /// Servo time (s) and bump (N m) of the last swap, if any.
+    pub last_swap: Option<(f64, f64)>,
     /// Staged laws refused so far (admission, lateness).
     pub rejected: u32,
 }
@@ -254,6 +256,7 @@ impl Session {
             p50_ns: lp.tally.quantile_ns(0.5),
             p99_ns: lp.tally.quantile_ns(0.99),
             swaps: u32::try_from(lp.swaps.len()).unwrap_or(u32::MAX),
+            last_swap: lp.swaps.last().map(|(_, r)| (r.t, r.bump)),
             rejected: lp.rejected,
         }
     }

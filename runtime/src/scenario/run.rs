@@ -437,11 +437,11 @@ impl Loop {
         }
         Ok(())
     }
+    /// Applies the events due by cycle `k` (looking at the next one's cycle
+    /// first: cloning it to look would allocate every cycle).
     fn apply_events(&mut self, k: u64, t: f64) -> Result<(), String> {
-        while let Some((c, a)) = self.events.get(self.next_event).cloned() {
-            if c > k {
-                break;
-            }
+        while let Some((_, a)) = self.events.get(self.next_event).filter(|e| e.0 <= k) {
+            let a = a.clone();
             self.next_event += 1;
             self.apply(t, a)?;
         }
