@@ -34,6 +34,8 @@ enum Command {
     Catalogue(cmd::catalogue::Args),
     /// Run a law on the simulated arm in closed loop: summary, plot and CSV log.
     Sim(cmd::sim::Args),
+    /// Serve a law on the simulated arm in real time; with --watch, hot-swap it on save.
+    Serve(cmd::serve::Args),
 }
 
 fn main() -> ExitCode {
@@ -55,5 +57,6 @@ fn main() -> ExitCode {
         Command::Model(args) => cmd::model::run(args),
         Command::Catalogue(args) => cmd::catalogue::run(args),
         Command::Sim(args) => cmd::sim::run(args),
+        Command::Serve(args) => cmd::serve::run(args),
     }
 }

@@ -11,4 +11,5 @@ pub mod model;
 pub mod ops;
 pub mod ports;
 pub mod run;
+pub mod serve;
 pub mod sim;
