@@ -7,24 +7,28 @@
 //!
 //! - the **cycle thread** (this one) runs [`run_realtime`]: each period it
 //!   takes a ready law version if one waits (`try_recv`, never blocking),
-//!   runs one [`Session`] cycle, and every ~100 ms publishes a [`Progress`]
-//!   into a lock-free packet. It never prints, reads files or compiles;
-//! - the **watcher** (`--watch`) gets file events from notify, waits for a
-//!   save burst to go quiet, reads the file, compiles it (diagnostics go to
-//!   stderr with their codes and spans; the running law goes on) and builds a
-//!   good version as the next [`versioned_name`] (`pd#2`, shown `pd v2`);
-//! - the **printer** reads the packet and owns stderr: a status line (redrawn
-//!   with `\r` every 100 ms on a terminal, a line a second otherwise) and the
-//!   watcher's messages;
+//!   runs one [`Session`] cycle, and every ~100 ms publishes its
+//!   [`Progress`](servolaw_runtime::scenario::live::Progress) into a lock-free
+//!   packet. It never prints, reads files or compiles;
+//! - the **watcher** (`--watch`, [`watch`]) gets file events from notify,
+//!   waits for a save burst to go quiet, reads the file, compiles it
+//!   (diagnostics go to stderr with their codes and spans; the running law
+//!   goes on) and builds a good version as the law's next name (`pd#2`,
+//!   shown `pd v2`);
+//! - the **printer** ([`status`]) reads the packet and owns stderr: a status
+//!   line (redrawn with `\r` every 100 ms on a terminal, a line a second
+//!   otherwise) and the watcher's messages;
 //! - the compile worker of the servo level, as ever, drops retired laws.
 //!
-//! Simulated time advances one period per cycle run: a missed deadline delays
-//! the simulation rather than the arm seeing a longer period; misses are
-//! counted (the summary's `deadline_misses` are the wall-clock misses of the
-//! whole cycle, plant included; its `cycle_ns` are the servo step's times).
-//! With `--law`, the scenario's own law-swap events are left out: the law you
-//! serve is the one that runs. Exit codes: 0 the run finished, 1 the scenario
-//! or law has errors, 2 usage or I/O.
+//! A scenario path that ends where it starts is repeated (for an hour), so the
+//! arm keeps moving while you edit. Simulated time advances one period per
+//! cycle run: a missed deadline delays the simulation rather than the arm
+//! seeing a longer period. Misses are counted: the summary's `deadline_misses`
+//! are the wall-clock misses of the whole cycle (plant included, and late
+//! wake-ups); its `cycle_ns` are the servo step's times. With `--law`, the
+//! scenario's own law-swap events are left out: the law you serve is the one
+//! that runs. Exit codes: 0 the run finished, 1 the scenario or law has
+//! errors, 2 usage or I/O.
 
 mod status;
 mod watch;
@@ -34,7 +38,8 @@ use super::sim::Format;
 use servolaw_runtime::packet::{Packet, Writer};
 use servolaw_runtime::scenario::live::{display_name, Prepared, Session};
 use servolaw_runtime::scenario::run::{Mode, RunOptions};
-use servolaw_runtime::scenario::{self, summary::Summary};
+use servolaw_runtime::scenario::spec::ViaPoint;
+use servolaw_runtime::scenario::{self, summary::Summary, Scenario};
 use servolaw_runtime::schedule::{run_realtime, MissReaction, RealTime, RunStats};
 use status::{encode, micros, Printer, WORDS};
 use std::path::{Path, PathBuf};
@@ -81,13 +86,14 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let sc = match scenario::load(&args.scenario) {
+    let mut sc = match scenario::load(&args.scenario) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(1);
         }
     };
+    let lap = repeat_closed_path(&mut sc);
     let opts = RunOptions {
         law: args.law.clone(),
         robot: args.robot.clone(),
@@ -104,7 +110,27 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    serve(session, &args, watched)
+    serve(session, &args, watched, lap)
+}
+
+/// Makes a path that ends where it starts play again and again for an hour,
+/// so the arm keeps moving while its law is edited. Returns the lap time.
+fn repeat_closed_path(sc: &mut Scenario) -> Option<f64> {
+    let tr = sc.trajectory.as_mut()?;
+    let (first, last) = (tr.points.first()?, tr.points.last()?);
+    let lap = last.t - first.t;
+    if !(lap.is_finite() && lap >= 0.1) || first.z != last.z {
+        return None;
+    }
+    let laps = (3600.0 / lap).ceil().min(100_000.0) as usize;
+    let one = tr.points.get(1..)?.to_vec();
+    for k in 1..laps {
+        tr.points.extend(one.iter().map(|p| ViaPoint {
+            t: p.t + k as f64 * lap,
+            z: p.z.clone(),
+        }));
+    }
+    Some(lap)
 }
 
 /// Checks the options that need no scenario; returns the file to watch.
@@ -143,7 +169,12 @@ fn check_args(args: &Args) -> Result<Option<PathBuf>, String> {
 }
 
 /// Starts the watcher and the printer, runs the cycle loop, then reports.
-fn serve(mut session: Session, args: &Args, watched: Option<PathBuf>) -> ExitCode {
+fn serve(
+    mut session: Session,
+    args: &Args,
+    watched: Option<PathBuf>,
+    lap: Option<f64>,
+) -> ExitCode {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
@@ -172,7 +203,7 @@ fn serve(mut session: Session, args: &Args, watched: Option<PathBuf>) -> ExitCod
     let (mut writer, reader) = Packet::channel(&[0.0; WORDS], 0.0);
     let done = Arc::new(AtomicBool::new(false));
     let printer = Printer::spawn(reader, heard, done.clone());
-    let _ = say.send(greeting(&session, args, watched.as_deref()));
+    let _ = say.send(greeting(&session, args, watched.as_deref(), lap));
     let wall = Instant::now();
     let (stats, failure) =
         CycleLoop::new(&mut session, laws, &stop, &mut writer).run(args.duration);
@@ -192,7 +223,7 @@ fn serve(mut session: Session, args: &Args, watched: Option<PathBuf>) -> ExitCod
 }
 
 /// The first message: what runs, where, and how to stop it.
-fn greeting(session: &Session, args: &Args, watched: Option<&Path>) -> String {
+fn greeting(session: &Session, args: &Args, watched: Option<&Path>, lap: Option<f64>) -> String {
     let rate = 1.0 / session.period();
     let what = match watched {
         Some(p) => format!("; watching {} (save to swap)", p.display()),
@@ -202,8 +233,12 @@ fn greeting(session: &Session, args: &Args, watched: Option<&Path>) -> String {
         Some(d) => format!("for {d} s"),
         None => "until Ctrl-C".into(),
     };
+    let path = match lap {
+        Some(l) => format!(", its path repeating every {l} s"),
+        None => String::new(),
+    };
     format!(
-        "serving {} at {rate:.0} Hz on the wall clock (scenario {}){what}; {until}",
+        "serving {} at {rate:.0} Hz on the wall clock (scenario {}{path}){what}; {until}",
         display_name(session.law().as_str()),
         args.scenario
     )
@@ -327,16 +362,19 @@ fn report(summary: &Summary, stats: &RunStats, wall: f64, format: Format) {
     }
     s.deadline_misses = stats.misses;
     let body = |q: f64| stats.cycle_time.quantile_ns(q);
+    let late = |q: f64| stats.latency.quantile_ns(q);
     match format {
         Format::Text => {
             let mut text = s.to_text();
             text.push_str(&format!(
                 "real time  {wall:.1} s on the wall clock, {} cycles run; whole cycle (plant \
-                 included) p50 {} p99 {} max {}\n",
+                 included) p50 {} p99 {} max {}; start latency p99 {} max {}\n",
                 stats.cycles,
                 micros(body(0.5)),
                 micros(body(0.99)),
-                micros(stats.cycle_time.max_ns())
+                micros(stats.cycle_time.max_ns()),
+                micros(late(0.99)),
+                micros(stats.latency.max_ns())
             ));
             emit(&text);
         }
@@ -354,6 +392,11 @@ fn report(summary: &Summary, stats: &RunStats, wall: f64, format: Format) {
                             "p99": body(0.99),
                             "max": stats.cycle_time.max_ns(),
                         },
+                        "start_latency_ns": {
+                            "p50": late(0.5),
+                            "p99": late(0.99),
+                            "max": stats.latency.max_ns(),
+                        },
                     }),
                 );
             }
@@ -365,6 +408,24 @@ fn report(summary: &Summary, stats: &RunStats, wall: f64, format: Format) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// joint_tracking goes out and back in 3 s: it repeats, lap after lap,
+    /// for at least an hour; a path that ends elsewhere is left alone.
+    #[test]
+    fn closed_paths_repeat() {
+        let mut sc = scenario::load("joint_tracking").unwrap();
+        let one = sc.trajectory.clone().unwrap().points;
+        assert_eq!(repeat_closed_path(&mut sc), Some(3.0));
+        let pts = &sc.trajectory.as_ref().unwrap().points;
+        assert_eq!(pts.len(), 1 + 1200 * (one.len() - 1));
+        assert_eq!((pts[3].t, &pts[3].z), (one[1].t + 3.0, &one[1].z));
+        assert!(pts.windows(2).all(|w| w[0].t < w[1].t));
+        assert!(pts.last().unwrap().t >= 3600.0);
+        let mut open = scenario::load("joint_tracking").unwrap();
+        let tr = open.trajectory.as_mut().unwrap();
+        tr.points.last_mut().unwrap().z[0] += 0.1;
+        assert_eq!(repeat_closed_path(&mut open), None);
+    }
 
     #[test]
     fn versions_in_event_text() {

@@ -216,6 +216,9 @@ impl Printer {
             return;
         }
         let s = decode(&w);
+        if self.last.as_ref().is_some_and(|l| l.cycles == s.cycles) {
+            return;
+        }
         let (swaps, rejected) = self.last.as_ref().map_or((0, 0), |p| (p.swaps, p.rejected));
         if let (true, Some((t, bump))) = (s.swaps > swaps, s.last_swap) {
             let m = format!(
