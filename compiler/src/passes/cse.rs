@@ -8,7 +8,8 @@
 //! to that word; stores are never merged.
 
 use crate::ir::{BinaryOp, Buffer, CmpOp, Inst, UnaryOp, Value};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
+use std::collections::hash_map::Entry;
 
 /// The identity of a pure instruction.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -61,21 +62,37 @@ fn key(inst: &Inst) -> Option<Key> {
 }
 
 /// The interned instructions of the program being rebuilt.
+///
+/// Keys are a few small integers, hashed with FxHash: SipHash's resistance to chosen
+/// collisions buys nothing here (the keys come from our own lowering) and cost a third
+/// of the optimiser's time.
 #[derive(Debug, Default)]
 pub struct Table {
-    seen: HashMap<Key, Value>,
+    seen: FxHashMap<Key, Value>,
 }
 
 impl Table {
-    /// The value of an earlier instruction equal to `inst`, if any.
-    pub fn lookup(&self, inst: &Inst) -> Option<Value> {
-        self.seen.get(&key(inst)?).copied()
+    /// A table sized for about `n` distinct instructions, so it never rehashes while
+    /// one program is rebuilt.
+    pub fn with_capacity(n: usize) -> Table {
+        Table {
+            seen: FxHashMap::with_capacity_and_hasher(n, Default::default()),
+        }
     }
 
-    /// Records that `v` is defined by `inst`.
-    pub fn insert(&mut self, inst: &Inst, v: Value) {
-        if let Some(k) = key(inst) {
-            self.seen.entry(k).or_insert(v);
+    /// The value of an earlier instruction equal to `inst`, if any; otherwise records
+    /// that `inst` will be the value `next` and returns `None`. One hash and one probe
+    /// per instruction.
+    pub fn intern(&mut self, inst: &Inst, next: Value) -> Option<Value> {
+        let Some(k) = key(inst) else {
+            return None;
+        };
+        match self.seen.entry(k) {
+            Entry::Occupied(e) => Some(*e.get()),
+            Entry::Vacant(e) => {
+                e.insert(next);
+                None
+            }
         }
     }
 }

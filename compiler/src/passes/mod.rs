@@ -3,7 +3,7 @@
 //! One forward sweep ([`rewrite`]) rebuilds the instruction list: each instruction has
 //! its operands renamed, is then constant-folded ([`fold`]), algebraically simplified
 //! ([`simplify`]) and hash-consed ([`cse`]). A backward sweep ([`dce`]) then drops
-//! everything no store depends on. [`optimize`] repeats both to a fixed point and keeps
+//! everything no store depends on. [`optimize`] runs both once (which is a fixed point) and keeps
 //! the side tables (`spans`, `term_of`, `named`) in step by renumbering values.
 
 pub mod cse;
@@ -119,6 +119,31 @@ fn rename_named(p: &mut Program, map: &[Option<Value>]) {
     });
 }
 
+/// Folds and simplifies `inst` until neither applies, so that what is emitted is already
+/// in normal form and one sweep reaches the fixed point. Returns the outcome and whether
+/// it differs from `inst`.
+fn settle(mut inst: Inst, b: &Builder) -> (Rewrite, bool) {
+    // Every step replaces the instruction by a constant, by an earlier value, or by one
+    // that looks one definition further up (`abs(-x)`, `select(not c, …)`), whose
+    // operand was itself settled when it was emitted; so the chain is short. The bound
+    // only guards against a future identity that undoes another.
+    for step in 0..8 {
+        if let Some(k) = fold::fold(&inst, b) {
+            inst = k;
+            continue;
+        }
+        return match simplify::simplify(&inst, b) {
+            Some(Rewrite::Emit(k)) => {
+                inst = k;
+                continue;
+            }
+            Some(reuse) => (reuse, true),
+            None => (Rewrite::Emit(inst), step > 0),
+        };
+    }
+    (Rewrite::Emit(inst), true)
+}
+
 /// The forward sweep: fold, simplify and hash-cons every instruction. Returns the new
 /// program and whether anything changed.
 pub fn rewrite(mut p: Program) -> (Program, bool) {
@@ -127,40 +152,30 @@ pub fn rewrite(mut p: Program) -> (Program, bool) {
         insts: Vec::with_capacity(n),
         spans: Vec::with_capacity(n),
         term_of: Vec::with_capacity(n),
-        cse: cse::Table::default(),
+        cse: cse::Table::with_capacity(n),
     };
     let mut map: Vec<Value> = Vec::with_capacity(n);
     let mut changed = false;
     for i in 0..n {
         let inst = rename(p.insts[i], &map);
-        let span = p.spans.get(i).copied().unwrap_or_default();
-        let term = p.term_of.get(i).copied().unwrap_or(0);
-        let mut step = match fold::fold(&inst, &b) {
-            Some(k) => {
-                changed = true;
-                Rewrite::Emit(k)
-            }
-            None => Rewrite::Emit(inst),
-        };
-        if let Rewrite::Emit(inst) = step {
-            if let Some(r) = simplify::simplify(&inst, &b) {
-                changed = true;
-                step = r;
-            }
-        }
+        let (step, rewritten) = settle(inst, &b);
+        changed |= rewritten;
         let v = match step {
             Rewrite::Reuse(v) => v,
-            Rewrite::Emit(inst) => match b.cse.lookup(&inst) {
-                Some(v) => {
-                    changed = true;
-                    v
+            Rewrite::Emit(inst) => {
+                let next = Value(b.insts.len() as u32);
+                match b.cse.intern(&inst, next) {
+                    Some(v) => {
+                        changed = true;
+                        v
+                    }
+                    None => {
+                        let span = p.spans.get(i).copied().unwrap_or_default();
+                        let term = p.term_of.get(i).copied().unwrap_or(0);
+                        b.push(inst, span, term)
+                    }
                 }
-                None => {
-                    let v = b.push(inst, span, term);
-                    b.cse.insert(&inst, v);
-                    v
-                }
-            },
+            }
         };
         map.push(v);
     }
@@ -184,19 +199,24 @@ fn debug_verify(p: &Program, pass: &str) {
 /// Runs all passes to a fixed point. The result computes the same bits as `p` for
 /// every input (any NaN standing for any NaN) and has the same stores in the same
 /// order.
+///
+/// One rewrite sweep and one DCE reach the fixed point: [`rewrite`] settles every
+/// instruction before it is interned, so nothing it emits can be folded, simplified or
+/// merged again, and DCE renumbers the survivors in order, which keeps distinct keys
+/// distinct and definitions unchanged. Debug builds check this with a second round.
 pub fn optimize(p: Program) -> Program {
-    let mut p = p;
-    // Each round can only shrink the program, so this bound is never the reason to stop
-    // in practice; it guards against a pass that reports changes forever.
-    for _ in 0..32 {
-        let (q, changed_rw) = rewrite(p);
-        debug_verify(&q, "rewrite");
-        let (q, changed_dce) = dce::dce(q);
-        debug_verify(&q, "dce");
-        p = q;
-        if !changed_rw && !changed_dce {
-            break;
-        }
+    let (q, _) = rewrite(p);
+    debug_verify(&q, "rewrite");
+    let (q, _) = dce::dce(q);
+    debug_verify(&q, "dce");
+    if cfg!(debug_assertions) {
+        let (again, changed_rw) = rewrite(q.clone());
+        let (_, changed_dce) = dce::dce(again);
+        assert!(
+            !changed_rw && !changed_dce,
+            "optimising `{}` did not reach a fixed point in one round",
+            q.name
+        );
     }
-    p
+    q
 }
