@@ -101,7 +101,7 @@ pub fn sym<'a>(s: &'static str) -> impl FnMut(In<'a>) -> PResult<'a, usize> {
         let start = i.location_offset();
         match tag::<_, _, PError>(s)(i) {
             Ok((rest, _)) => Ok((rest, start)),
-            Err(_) => Err(nom::Err::Error(PError::expected(start, format!("`{s}`")))),
+            Err(_) => Err(nom::Err::Error(PError::expected_token(start, s))),
         }
     }
 }
@@ -116,7 +116,7 @@ pub fn kw<'a>(w: &'static str) -> impl FnMut(In<'a>) -> PResult<'a, usize> {
         if frag.starts_with(w) && !follows.is_some_and(is_ident_char) {
             Ok((i.slice(w.len()..), start))
         } else {
-            Err(nom::Err::Error(PError::expected(start, format!("`{w}`"))))
+            Err(nom::Err::Error(PError::expected_token(start, w)))
         }
     }
 }

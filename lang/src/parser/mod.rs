@@ -20,6 +20,7 @@ use crate::span::{FileId, SourceMap, Span};
 use lex::{docs, kw, sp, sym};
 use nom::Slice;
 use nom_locate::LocatedSpan;
+use std::borrow::Cow;
 use std::cell::{Cell, RefCell};
 
 pub use lex::KEYWORDS;
@@ -83,27 +84,50 @@ impl Ctx {
 pub(crate) struct PError {
     offset: usize,
     code: &'static str,
-    message: String,
+    message: Cow<'static, str>,
     /// `message` names what was expected; the diagnostic adds what was found.
     expected: bool,
+    /// `message` is a token to be shown in backticks. Trying a symbol or keyword that is
+    /// not there is the parser's commonest path, so that error is built without
+    /// formatting (or allocating) anything; [`PError::message`] quotes it when reported.
+    token: bool,
 }
 
 impl PError {
-    fn expected(offset: usize, what: impl Into<String>) -> PError {
+    fn expected(offset: usize, what: impl Into<Cow<'static, str>>) -> PError {
         PError {
             offset,
             code: "E0001",
             message: what.into(),
             expected: true,
+            token: false,
         }
     }
 
-    fn at(offset: usize, code: &'static str, message: impl Into<String>) -> PError {
+    /// "expected `tok`", without formatting until it is reported.
+    fn expected_token(offset: usize, tok: &'static str) -> PError {
+        PError {
+            token: true,
+            ..PError::expected(offset, tok)
+        }
+    }
+
+    fn at(offset: usize, code: &'static str, message: impl Into<Cow<'static, str>>) -> PError {
         PError {
             offset,
             code,
             message: message.into(),
             expected: false,
+            token: false,
+        }
+    }
+
+    /// The message as shown: a token in backticks, anything else as it is.
+    fn message(&self) -> Cow<'_, str> {
+        if self.token {
+            Cow::Owned(format!("`{}`", self.message))
+        } else {
+            Cow::Borrowed(&self.message)
         }
     }
 }
@@ -253,12 +277,12 @@ fn report(i: In, e: &PError) {
         };
         Diagnostic::error(
             e.code,
-            format!("expected {}, found {shown}", e.message),
+            format!("expected {}, found {shown}", e.message()),
             span,
         )
-        .with_label(format!("expected {}", e.message))
+        .with_label(format!("expected {}", e.message()))
     } else {
-        Diagnostic::error(e.code, e.message.clone(), span).with_label("here")
+        Diagnostic::error(e.code, e.message().into_owned(), span).with_label("here")
     };
     i.extra.diagnostics.borrow_mut().push(d);
 }
