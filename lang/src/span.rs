@@ -47,6 +47,9 @@ pub struct SourceMap {
 pub struct SourceFile {
     pub name: String,
     pub text: String,
+    /// Byte offset of the start of every line, so that [`SourceMap::line_col`] (asked
+    /// for every term and state slot a compile names) does not rescan the text.
+    line_starts: Vec<u32>,
 }
 
 impl SourceMap {
@@ -56,9 +59,14 @@ impl SourceMap {
 
     /// Adds a file and returns its id; ids are handed out in order from 0.
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
+        let text: String = text.into();
+        let line_starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i as u32 + 1))
+            .collect();
         self.files.push(SourceFile {
             name: name.into(),
-            text: text.into(),
+            text,
+            line_starts,
         });
         FileId((self.files.len() - 1) as u32)
     }
@@ -80,16 +88,16 @@ impl SourceMap {
 
     /// 1-based line and column (in characters) of a byte offset.
     pub fn line_col(&self, file: FileId, offset: u32) -> (usize, usize) {
-        let text = &self.file(file).text;
-        let offset = (offset as usize).min(text.len());
-        let before = &text[..floor_char_boundary(text, offset)];
-        let line = before.matches('\n').count() + 1;
-        let col = before
-            .rsplit('\n')
-            .next()
-            .map(|l| l.chars().count())
-            .unwrap_or(0)
-            + 1;
+        let f = self.file(file);
+        let offset = floor_char_boundary(&f.text, (offset as usize).min(f.text.len()));
+        // The lines starting at or before `offset`; the first starts at 0, so line ≥ 1.
+        let line = f.line_starts.partition_point(|&s| s as usize <= offset);
+        let start = f
+            .line_starts
+            .get(line.wrapping_sub(1))
+            .copied()
+            .unwrap_or(0) as usize;
+        let col = f.text[start..offset].chars().count() + 1;
         (line, col)
     }
 }
