@@ -93,6 +93,11 @@ pub(crate) struct Lowerer<'a> {
     named: Vec<Named>,
     /// Spans of the real-valued `if`s lowered so far.
     conditionals: Vec<Span>,
+    /// Hash-consing of what is emitted: an instruction equal to an earlier one reuses
+    /// its value. The optimiser would merge them anyway; doing it here keeps the
+    /// unoptimised program small and makes structure visible to the lowering itself
+    /// (a symmetric `A` in [`Lowerer::solve`]).
+    cse: crate::passes::cse::Table,
 }
 
 impl<'a> Lowerer<'a> {
@@ -112,6 +117,7 @@ impl<'a> Lowerer<'a> {
             deferred: Vec::new(),
             named: Vec::new(),
             conditionals: Vec::new(),
+            cse: crate::passes::cse::Table::default(),
         };
         l.begin_term(law.name.clone(), law.span);
         l
@@ -197,8 +203,13 @@ impl<'a> Lowerer<'a> {
         self.emit_at(inst, span)
     }
 
-    /// Emits with an explicit span in the side table (still attributed to the current term).
+    /// Emits with an explicit span in the side table (still attributed to the current
+    /// term), or returns the value of an equal instruction emitted before.
     pub(crate) fn emit_at(&mut self, inst: Inst, span: Span) -> Value {
+        let next = Value(self.insts.len() as u32);
+        if let Some(v) = self.cse.intern(&inst, next) {
+            return v;
+        }
         self.insts.push(inst);
         self.spans.push(span);
         self.term_of.push(self.cur_term);
