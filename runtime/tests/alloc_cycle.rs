@@ -1,7 +1,9 @@
 //! After start-up a servo cycle allocates nothing: `ServoLevel::step` on the
 //! Panda (7 joints) for pd, computed_torque and operational_space, with points
-//! arriving every 10 ms and the model updated every 5 cycles. A counting global
-//! allocator counts only on this thread and only inside `step`.
+//! arriving every 10 ms and the model updated every 5 cycles — and for the laws
+//! that read World Modeling's per-cycle terms (`tau_model`, `tau_friction`) and
+//! its Cartesian ones (`tau_cent_x`, `tau_avd` with an obstacle in reach). A
+//! counting global allocator counts only on this thread and only inside `step`.
 
 #[path = "servo_util.rs"]
 mod util;
@@ -15,7 +17,16 @@ use counting_alloc::allocations;
 
 /// Runs 2000 closed-loop cycles of `law` and counts allocations inside `step`.
 fn count_steps(law_name: &str, world: bool) -> u64 {
-    let mut s = servo(law_name);
+    count_steps_with(law_name, world, |_| {})
+}
+
+/// [`count_steps`] on a servo level whose settings `tweak` changed.
+fn count_steps_with(
+    law_name: &str,
+    world: bool,
+    tweak: impl FnOnce(&mut servolaw_runtime::servo::ServoConfig),
+) -> u64 {
+    let mut s = servo_with(law_name, tweak);
     let mut p = plant();
     let x0 = [0.4, 0.0, 0.5, 0.0, 0.0, 0.0];
     let mut total = 0;
@@ -64,4 +75,23 @@ fn alloc_free_cycles_computed_torque() {
 #[test]
 fn alloc_free_cycles_operational_space() {
     assert_eq!(count_steps("operational_space", true), 0);
+}
+
+#[test]
+fn alloc_free_cycles_with_per_cycle_model_terms() {
+    assert_eq!(count_steps("model_feedforward", false), 0);
+    assert_eq!(count_steps("stiffness", false), 0);
+}
+
+#[test]
+fn alloc_free_cycles_with_cartesian_model_terms() {
+    assert_eq!(count_steps("computed_torque_cartesian", true), 0);
+    let near = |cfg: &mut servolaw_runtime::servo::ServoConfig| {
+        cfg.obstacles = vec![servolaw_runtime::world_model::Obstacle {
+            position: [0.42, 0.02, 0.5],
+            eta: 1e-4,
+            rho0: 0.1,
+        }];
+    };
+    assert_eq!(count_steps_with("avoidance", true, near), 0);
 }
