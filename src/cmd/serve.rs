@@ -94,8 +94,15 @@ pub fn run(args: Args) -> ExitCode {
         }
     };
     let lap = repeat_closed_path(&mut sc);
+    // The watched file is the law served, even when its name is also a
+    // built-in law's (which `--law NAME` would otherwise mean).
+    let law = match &watched {
+        Some(p) if p.components().count() == 1 => Some(format!("./{}", p.display())),
+        Some(p) => Some(p.display().to_string()),
+        None => args.law.clone(),
+    };
     let opts = RunOptions {
-        law: args.law.clone(),
+        law,
         robot: args.robot.clone(),
         duration: None,
         interpreter: args.interp,
