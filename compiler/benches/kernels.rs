@@ -2,197 +2,34 @@
 //! against the reference interpreter, in one run (the machines are noisy: compare the
 //! medians of one run, not absolute times across runs).
 //!
-//! `cargo bench -p servolaw-compiler --bench kernels` — laws: the reformulated operational-space law at 6 and
-//! 7 joints, computed torque at 7, PID at 6.
+//! `cargo bench -p servolaw-compiler --bench kernels` — laws: the reformulated
+//! operational-space law at 6 and 7 joints, computed torque at 7, PID at 6. After the
+//! criterion output it prints a table of the medians of this run and the ratios
+//! JIT / nalgebra and interpreter / JIT.
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use servolaw_compiler::ir::Layout;
-use servolaw_compiler::pipeline::{compile, Options, Sources};
+mod common;
+
+use common::*;
+use criterion::{BenchmarkId, Criterion};
+use servolaw_compiler::ir::Program;
 use servolaw_compiler::{Interpreter, Kernel};
 use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::time::SystemTime;
 
-const SETS: usize = 64;
-
-fn program(file: &str, n: usize) -> servolaw_compiler::ir::Program {
-    let path = format!("{}/../algorithms/{file}.law", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).expect("shipped law");
-    let src = Sources::new(&path, &text, servolaw_stdlib::SOURCES);
-    let mut options = Options::default();
-    options.sizes.insert("n".into(), n);
-    compile(&src, &options)
-        .expect("shipped laws compile")
-        .program
-}
-
-/// Random input buffers for a layout (values in [-1, 1]).
-fn inputs(layout: &Layout, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>> {
-    (0..SETS)
-        .map(|_| {
-            (0..layout.input_len)
-                .map(|_| rng.random_range(-1.0..1.0))
-                .collect()
-        })
-        .collect()
-}
-
-fn slot<'a>(layout: &Layout, buf: &'a [f64], name: &str) -> &'a [f64] {
-    let s = layout.input(name).expect("port");
-    &buf[s.offset as usize..(s.offset + s.len) as usize]
-}
-
-fn vecn<const N: usize>(l: &Layout, b: &[f64], name: &str) -> SVector<f64, N> {
-    SVector::from_column_slice(slot(l, b, name))
-}
-
-fn matn<const R: usize, const C: usize>(l: &Layout, b: &[f64], name: &str) -> SMatrix<f64, R, C> {
-    SMatrix::from_row_slice(slot(l, b, name))
-}
-
-/// A block-diagonal selection matrix as its two 3×3 blocks.
-fn blocks(l: &Layout, b: &[f64], name: &str) -> (Matrix3<f64>, Matrix3<f64>) {
-    let w = slot(l, b, name);
-    (
-        Matrix3::from_row_slice(&w[..9]),
-        Matrix3::from_row_slice(&w[9..]),
-    )
-}
-
-fn blockmul(s: &(Matrix3<f64>, Matrix3<f64>), v: &Vector6<f64>) -> Vector6<f64> {
-    let top = s.0 * Vector3::new(v[0], v[1], v[2]);
-    let bot = s.1 * Vector3::new(v[3], v[4], v[5]);
-    Vector6::new(top[0], top[1], top[2], bot[0], bot[1], bot[2])
-}
-
-/// The operational-space law's inputs as a hand-written controller would hold them.
-struct OpSpace<const N: usize> {
-    zd: Vector6<f64>,
-    zd_dot: Vector6<f64>,
-    zd_ddot: Vector6<f64>,
-    fd: Vector6<f64>,
-    s: (Matrix3<f64>, Matrix3<f64>),
-    sp: (Matrix3<f64>, Matrix3<f64>),
-    kp: Vector6<f64>,
-    kv: Vector6<f64>,
-    kpf: Vector6<f64>,
-    kvf: Vector6<f64>,
-    z: Vector6<f64>,
-    z_dot: Vector6<f64>,
-    f_z: Vector6<f64>,
-    j: SMatrix<f64, 6, N>,
-    lambda: SMatrix<f64, 6, 6>,
-    b: SVector<f64, N>,
-    g: SVector<f64, N>,
-}
-
-impl<const N: usize> OpSpace<N> {
-    fn from(l: &Layout, w: &[f64]) -> Self {
-        OpSpace {
-            zd: vecn(l, w, "zd"),
-            zd_dot: vecn(l, w, "zd_dot"),
-            zd_ddot: vecn(l, w, "zd_ddot"),
-            fd: vecn(l, w, "fd"),
-            s: blocks(l, w, "S"),
-            sp: blocks(l, w, "Sp"),
-            kp: vecn(l, w, "Kp"),
-            kv: vecn(l, w, "Kv"),
-            kpf: vecn(l, w, "Kpf"),
-            kvf: vecn(l, w, "Kvf"),
-            z: vecn(l, w, "z"),
-            z_dot: vecn(l, w, "z_dot"),
-            f_z: vecn(l, w, "f_z"),
-            j: matn(l, w, "J"),
-            lambda: matn(l, w, "Lambda"),
-            b: vecn(l, w, "b"),
-            g: vecn(l, w, "g"),
-        }
-    }
-
-    /// Jᵀ{S[f_d + K_pf(f_d − f_x)] + Λ(S K_vf ẋ + S′[K_p(x_d − x) + K_v(ẋ_d − ẋ) + ẍ_d])} + b + g
-    fn tau(&self) -> SVector<f64, N> {
-        let force = self.fd + self.kpf.component_mul(&(self.fd - self.f_z));
-        let motion = self.kp.component_mul(&(self.zd - self.z))
-            + self.kv.component_mul(&(self.zd_dot - self.z_dot))
-            + self.zd_ddot;
-        let inner =
-            blockmul(&self.s, &self.kvf.component_mul(&self.z_dot)) + blockmul(&self.sp, &motion);
-        let braces = blockmul(&self.s, &force) + self.lambda * inner;
-        self.j.transpose() * braces + self.b + self.g
-    }
-}
-
-fn bench_opspace<const N: usize>(c: &mut Criterion, name: &str) {
-    let p = program("operational_space", N);
-    let mut rng = ChaCha8Rng::seed_from_u64(N as u64);
-    let sets = inputs(&p.layout, &mut rng);
-    let hand: Vec<OpSpace<N>> = sets.iter().map(|w| OpSpace::from(&p.layout, w)).collect();
-    run_group(c, name, &p, &sets, |i| black_box(&hand[i]).tau());
-}
-
-fn bench_computed_torque(c: &mut Criterion) {
-    const N: usize = 7;
-    let p = program("computed_torque", N);
-    let mut rng = ChaCha8Rng::seed_from_u64(70);
-    let sets = inputs(&p.layout, &mut rng);
-    type V = SVector<f64, N>;
-    let l = &p.layout;
-    let hand: Vec<[V; 9]> = sets
-        .iter()
-        .map(|w| {
-            [
-                "zd",
-                "zd_dot",
-                "zd_ddot",
-                "Kp",
-                "Kv",
-                "z",
-                "z_dot",
-                "tau_cent",
-                "tau_gravity",
-            ]
-            .map(|n| vecn::<N>(l, w, n))
-        })
-        .collect();
-    let m: Vec<SMatrix<f64, N, N>> = sets.iter().map(|w| matn(l, w, "M")).collect();
-    run_group(c, "computed_torque_7", &p, &sets, |i| {
-        let [zd, zd_dot, zd_ddot, kp, kv, z, z_dot, cent, grav] = black_box(&hand[i]);
-        let servo = kp.component_mul(&(zd - z)) + kv.component_mul(&(zd_dot - z_dot)) + zd_ddot;
-        black_box(&m[i]) * servo + cent + grav
-    });
-}
-
-fn bench_pid(c: &mut Criterion) {
-    const N: usize = 6;
-    let p = program("pid", N);
-    let mut rng = ChaCha8Rng::seed_from_u64(60);
-    let sets = inputs(&p.layout, &mut rng);
-    let l = &p.layout;
-    let hand: Vec<[SVector<f64, N>; 8]> = sets
-        .iter()
-        .map(|w| {
-            ["zd", "zd_dot", "zd_ddot", "Kp", "Kv", "Ki", "z", "z_dot"].map(|n| vecn::<N>(l, w, n))
-        })
-        .collect();
-    let dt = 1.0 / p.rate_hz;
-    let mut sum = SVector::<f64, N>::zeros();
-    run_group(c, "pid_6", &p, &sets, move |i| {
-        let [zd, zd_dot, zd_ddot, kp, kv, ki, z, z_dot] = black_box(&hand[i]);
-        let e = zd - z;
-        sum += e * dt;
-        kp.component_mul(&e)
-            + kv.component_mul(&(zd_dot - z_dot))
-            + ki.component_mul(&sum)
-            + zd_ddot
-    });
-}
+/// The benchmark groups, in the order they run.
+const GROUPS: [&str; 4] = [
+    "operational_space_6",
+    "operational_space_7",
+    "computed_torque_7",
+    "pid_6",
+];
 
 /// Times the JIT kernel, the nalgebra version and the interpreter on the same inputs.
 fn run_group<R>(
     c: &mut Criterion,
     name: &str,
-    p: &servolaw_compiler::ir::Program,
+    p: &Program,
     sets: &[Vec<f64>],
     mut hand: impl FnMut(usize) -> R,
 ) {
@@ -200,12 +37,18 @@ fn run_group<R>(
     let mut interp = Interpreter::new(p).expect("interpreter");
     let mut state = p.layout.state_init.clone();
     let mut out = vec![0.0; p.layout.output_len as usize];
+    // The input sets back to back in one buffer, as the hand-written laws hold theirs
+    // (one `Vec` of structs): a `Vec` per set would cost the kernels alone a pointer
+    // chase per call.
+    let len = p.layout.input_len as usize;
+    let flat = sets.concat();
+    let set = |i: usize| &flat[i * len..(i + 1) * len];
     let mut g = c.benchmark_group(name);
     let mut i = 0;
     g.bench_function(BenchmarkId::new("jit", ""), |b| {
         b.iter(|| {
             i = (i + 1) % SETS;
-            kernel.eval(black_box(&sets[i]), &mut state, &mut out).ok();
+            kernel.eval(black_box(set(i)), &mut state, &mut out).ok();
             black_box(&out);
         })
     });
@@ -218,7 +61,7 @@ fn run_group<R>(
     g.bench_function(BenchmarkId::new("interp", ""), |b| {
         b.iter(|| {
             i = (i + 1) % SETS;
-            interp.eval(black_box(&sets[i]), &mut state, &mut out).ok();
+            interp.eval(black_box(set(i)), &mut state, &mut out).ok();
             black_box(&out);
         })
     });
@@ -226,11 +69,84 @@ fn run_group<R>(
 }
 
 fn benches(c: &mut Criterion) {
-    bench_opspace::<6>(c, "operational_space_6");
-    bench_opspace::<7>(c, "operational_space_7");
-    bench_computed_torque(c);
-    bench_pid(c);
+    let p = program("operational_space", 6);
+    let sets = inputs(&p.layout, 6);
+    run_group(c, GROUPS[0], &p, &sets, opspace_hand::<6>(&p, &sets));
+    let p = program("operational_space", 7);
+    let sets = inputs(&p.layout, 7);
+    run_group(c, GROUPS[1], &p, &sets, opspace_hand::<7>(&p, &sets));
+    let p = program("computed_torque", 7);
+    let sets = inputs(&p.layout, 70);
+    run_group(
+        c,
+        GROUPS[2],
+        &p,
+        &sets,
+        computed_torque_hand::<7>(&p, &sets),
+    );
+    let p = program("pid", 6);
+    let sets = inputs(&p.layout, 60);
+    run_group(c, GROUPS[3], &p, &sets, pid_hand::<6>(&p, &sets));
 }
 
-criterion_group!(kernels, benches);
-criterion_main!(kernels);
+/// Where criterion keeps its estimates (its own rule: `$CRITERION_HOME`, else
+/// `$CARGO_TARGET_DIR/criterion`, else the workspace's `target/criterion`).
+fn criterion_home() -> PathBuf {
+    if let Some(home) = std::env::var_os("CRITERION_HOME") {
+        return PathBuf::from(home);
+    }
+    match std::env::var_os("CARGO_TARGET_DIR") {
+        Some(dir) => PathBuf::from(dir).join("criterion"),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/criterion"),
+    }
+}
+
+/// The median (ns) criterion measured for `group/function` during this run, if any.
+fn median_ns(home: &Path, group: &str, function: &str, since: SystemTime) -> Option<f64> {
+    let file = home.join(group).join(function).join("new/estimates.json");
+    let fresh = std::fs::metadata(&file).ok()?.modified().ok()? >= since;
+    let text = std::fs::read_to_string(&file).ok()?;
+    let json: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let median = json["median"]["point_estimate"].as_f64()?;
+    fresh.then_some(median)
+}
+
+/// The medians of this run and their ratios, one law per line.
+fn print_ratios(since: SystemTime) {
+    let home = criterion_home();
+    let fmt = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.1}"));
+    let ratio = |a: Option<f64>, b: Option<f64>| match (a, b) {
+        (Some(a), Some(b)) if b > 0.0 => format!("{:.2}×", a / b),
+        _ => "-".to_string(),
+    };
+    println!("\nmedians of this run (ns)");
+    println!(
+        "{:<22} {:>9} {:>9} {:>9} {:>12} {:>12}",
+        "law", "jit", "nalgebra", "interp", "jit/nalgebra", "interp/jit"
+    );
+    for group in GROUPS {
+        let [jit, hand, interp] =
+            ["jit", "nalgebra", "interp"].map(|f| median_ns(&home, group, f, since));
+        if jit.is_none() && hand.is_none() && interp.is_none() {
+            continue;
+        }
+        println!(
+            "{group:<22} {:>9} {:>9} {:>9} {:>12} {:>12}",
+            fmt(jit),
+            fmt(hand),
+            fmt(interp),
+            ratio(jit, hand),
+            ratio(interp, jit)
+        );
+    }
+}
+
+fn main() {
+    let start = SystemTime::now();
+    let mut c = Criterion::default()
+        .output_directory(&criterion_home())
+        .configure_from_args();
+    benches(&mut c);
+    c.final_summary();
+    print_ratios(start);
+}

@@ -1,0 +1,191 @@
+//! The benchmarked laws, compiled from `algorithms/`, and the same laws written by hand
+//! with nalgebra fixed-size types, as a controller author would: shared by the
+//! criterion bench and by ad-hoc timing programs.
+//!
+//! Fairness: the hand-written versions get the same varied inputs (already in nalgebra
+//! types, which costs them nothing per call), return their torques by value (the caller
+//! black-boxes them, so they are stored), and PID keeps its integrator in memory across
+//! calls, as the kernel's state buffer does.
+
+#![allow(dead_code)]
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use servolaw_compiler::ir::{Layout, Program};
+use servolaw_compiler::pipeline::{compile, Options, Sources};
+use std::hint::black_box;
+
+/// Input sets cycled through, so no call sees the inputs of the previous one.
+pub const SETS: usize = 64;
+
+/// A shipped law compiled for `n` joints.
+pub fn program(file: &str, n: usize) -> Program {
+    let path = format!("{}/../algorithms/{file}.law", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("shipped law");
+    let src = Sources::new(&path, &text, servolaw_stdlib::SOURCES);
+    let mut options = Options::default();
+    options.sizes.insert("n".into(), n);
+    compile(&src, &options)
+        .expect("shipped laws compile")
+        .program
+}
+
+/// Random input buffers for a layout (values in [-1, 1]).
+pub fn inputs(layout: &Layout, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..SETS)
+        .map(|_| {
+            (0..layout.input_len)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect()
+        })
+        .collect()
+}
+
+fn slot<'a>(layout: &Layout, buf: &'a [f64], name: &str) -> &'a [f64] {
+    let s = layout.input(name).expect("port");
+    &buf[s.offset as usize..(s.offset + s.len) as usize]
+}
+
+fn vecn<const N: usize>(l: &Layout, b: &[f64], name: &str) -> SVector<f64, N> {
+    SVector::from_column_slice(slot(l, b, name))
+}
+
+fn matn<const R: usize, const C: usize>(l: &Layout, b: &[f64], name: &str) -> SMatrix<f64, R, C> {
+    SMatrix::from_row_slice(slot(l, b, name))
+}
+
+/// A block-diagonal selection matrix as its two 3×3 blocks.
+fn blocks(l: &Layout, b: &[f64], name: &str) -> (Matrix3<f64>, Matrix3<f64>) {
+    let w = slot(l, b, name);
+    (
+        Matrix3::from_row_slice(&w[..9]),
+        Matrix3::from_row_slice(&w[9..]),
+    )
+}
+
+fn blockmul(s: &(Matrix3<f64>, Matrix3<f64>), v: &Vector6<f64>) -> Vector6<f64> {
+    let top = s.0 * Vector3::new(v[0], v[1], v[2]);
+    let bot = s.1 * Vector3::new(v[3], v[4], v[5]);
+    Vector6::new(top[0], top[1], top[2], bot[0], bot[1], bot[2])
+}
+
+/// The operational-space law's inputs as a hand-written controller would hold them.
+pub struct OpSpace<const N: usize> {
+    zd: Vector6<f64>,
+    zd_dot: Vector6<f64>,
+    zd_ddot: Vector6<f64>,
+    fd: Vector6<f64>,
+    s: (Matrix3<f64>, Matrix3<f64>),
+    sp: (Matrix3<f64>, Matrix3<f64>),
+    kp: Vector6<f64>,
+    kv: Vector6<f64>,
+    kpf: Vector6<f64>,
+    kvf: Vector6<f64>,
+    z: Vector6<f64>,
+    z_dot: Vector6<f64>,
+    f_z: Vector6<f64>,
+    j: SMatrix<f64, 6, N>,
+    lambda: SMatrix<f64, 6, 6>,
+    b: SVector<f64, N>,
+    g: SVector<f64, N>,
+}
+
+impl<const N: usize> OpSpace<N> {
+    fn from(l: &Layout, w: &[f64]) -> Self {
+        OpSpace {
+            zd: vecn(l, w, "zd"),
+            zd_dot: vecn(l, w, "zd_dot"),
+            zd_ddot: vecn(l, w, "zd_ddot"),
+            fd: vecn(l, w, "fd"),
+            s: blocks(l, w, "S"),
+            sp: blocks(l, w, "Sp"),
+            kp: vecn(l, w, "Kp"),
+            kv: vecn(l, w, "Kv"),
+            kpf: vecn(l, w, "Kpf"),
+            kvf: vecn(l, w, "Kvf"),
+            z: vecn(l, w, "z"),
+            z_dot: vecn(l, w, "z_dot"),
+            f_z: vecn(l, w, "f_z"),
+            j: matn(l, w, "J"),
+            lambda: matn(l, w, "Lambda"),
+            b: vecn(l, w, "b"),
+            g: vecn(l, w, "g"),
+        }
+    }
+
+    /// Jᵀ{S[f_d + K_pf(f_d − f_x)] + Λ(S K_vf ẋ + S′[K_p(x_d − x) + K_v(ẋ_d − ẋ) + ẍ_d])} + b + g
+    fn tau(&self) -> SVector<f64, N> {
+        let force = self.fd + self.kpf.component_mul(&(self.fd - self.f_z));
+        let motion = self.kp.component_mul(&(self.zd - self.z))
+            + self.kv.component_mul(&(self.zd_dot - self.z_dot))
+            + self.zd_ddot;
+        let inner =
+            blockmul(&self.s, &self.kvf.component_mul(&self.z_dot)) + blockmul(&self.sp, &motion);
+        let braces = blockmul(&self.s, &force) + self.lambda * inner;
+        self.j.transpose() * braces + self.b + self.g
+    }
+}
+
+/// The reformulated operational-space law by hand, on input set `i`.
+pub fn opspace_hand<const N: usize>(
+    p: &Program,
+    sets: &[Vec<f64>],
+) -> impl FnMut(usize) -> SVector<f64, N> {
+    let hand: Vec<OpSpace<N>> = sets.iter().map(|w| OpSpace::from(&p.layout, w)).collect();
+    move |i| black_box(&hand[i]).tau()
+}
+
+/// Computed torque by hand: M(Kp(zd − z) + Kv(żd − ż) + z̈d) + τ_cent + τ_gravity.
+pub fn computed_torque_hand<const N: usize>(
+    p: &Program,
+    sets: &[Vec<f64>],
+) -> impl FnMut(usize) -> SVector<f64, N> {
+    type V<const N: usize> = SVector<f64, N>;
+    let l = &p.layout;
+    let names = [
+        "zd",
+        "zd_dot",
+        "zd_ddot",
+        "Kp",
+        "Kv",
+        "z",
+        "z_dot",
+        "tau_cent",
+        "tau_gravity",
+    ];
+    let hand: Vec<[V<N>; 9]> = sets
+        .iter()
+        .map(|w| names.map(|n| vecn::<N>(l, w, n)))
+        .collect();
+    let m: Vec<SMatrix<f64, N, N>> = sets.iter().map(|w| matn(l, w, "M")).collect();
+    move |i| {
+        let [zd, zd_dot, zd_ddot, kp, kv, z, z_dot, cent, grav] = black_box(&hand[i]);
+        let servo = kp.component_mul(&(zd - z)) + kv.component_mul(&(zd_dot - z_dot)) + zd_ddot;
+        black_box(&m[i]) * servo + cent + grav
+    }
+}
+
+/// PID by hand: Kp e + Kv ė + Ki ∫e + z̈d with ∫e += dt·e, the integrator kept in
+/// memory between calls (black-boxed, like the kernel's state buffer).
+pub fn pid_hand<const N: usize>(
+    p: &Program,
+    sets: &[Vec<f64>],
+) -> impl FnMut(usize) -> SVector<f64, N> {
+    let l = &p.layout;
+    let names = ["zd", "zd_dot", "zd_ddot", "Kp", "Kv", "Ki", "z", "z_dot"];
+    let hand: Vec<[SVector<f64, N>; 8]> = sets
+        .iter()
+        .map(|w| names.map(|n| vecn::<N>(l, w, n)))
+        .collect();
+    let dt = 1.0 / p.rate_hz;
+    let mut sum = SVector::<f64, N>::zeros();
+    move |i| {
+        let [zd, zd_dot, zd_ddot, kp, kv, ki, z, z_dot] = black_box(&hand[i]);
+        let e = zd - z;
+        let s = black_box(&mut sum);
+        *s += e * dt;
+        kp.component_mul(&e) + kv.component_mul(&(zd_dot - z_dot)) + ki.component_mul(s) + zd_ddot
+    }
+}
