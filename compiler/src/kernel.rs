@@ -8,7 +8,7 @@
 
 use crate::error::{BufferError, InternalError};
 use crate::interp::Interpreter;
-use crate::ir::{Layout, Program};
+use crate::ir::{Buffer, Layout, Program};
 use crate::jit::{self, KernelFn};
 use cranelift_jit::JITModule;
 use std::sync::Mutex;
@@ -16,6 +16,8 @@ use std::sync::Mutex;
 /// A law compiled to native code.
 pub struct Kernel {
     entry: KernelFn,
+    /// The layout's input, state and output lengths, for the check on every call.
+    lens: [usize; 3],
     layout: Layout,
     /// The code's owner. Only touched in `Drop`; the mutex makes the type honestly
     /// `Sync` (a `JITModule` is `Send` but not `Sync`) without any `unsafe impl`, and
@@ -37,8 +39,10 @@ impl Kernel {
     /// program, or Cranelift rejecting a verified one).
     pub fn compile(p: &Program) -> Result<Kernel, InternalError> {
         let (module, entry) = jit::compile(p)?;
+        let l = &p.layout;
         Ok(Kernel {
             entry,
+            lens: [l.input_len, l.state_len, l.output_len].map(|n| n as usize),
             layout: p.layout.clone(),
             module: Mutex::new(Some(Box::new(module))),
         })
@@ -50,13 +54,23 @@ impl Kernel {
     }
 
     /// Runs one cycle: reads `inputs` and `state`, writes `state` and `outputs`.
+    ///
+    /// Inline, so that a caller's cycle pays for three length comparisons and the
+    /// call into the generated code, nothing more; the error is built out of line.
+    #[inline]
     pub fn eval(
         &self,
         inputs: &[f64],
         state: &mut [f64],
         outputs: &mut [f64],
     ) -> Result<(), BufferError> {
-        BufferError::check(&self.layout, inputs.len(), state.len(), outputs.len())?;
+        // Three scalar comparisons: comparing the lengths as one array lets LLVM build
+        // a vector on the stack from two scalar stores and reload it, which stalls
+        // store forwarding for longer than many kernels take to run.
+        let [i, s, o] = self.lens;
+        if inputs.len() != i || state.len() != s || outputs.len() != o {
+            return Err(self.length_error(inputs.len(), state.len(), outputs.len()));
+        }
         // SAFETY: the code was generated from a verified program whose every load and
         // store addresses a word below the layout's length of that buffer, and the
         // lengths were just checked, so all accesses are in bounds. The slices are
@@ -65,6 +79,20 @@ impl Kernel {
         // and is only freed in `Drop`, which cannot run while `&self` is borrowed.
         unsafe { (self.entry)(inputs.as_ptr(), state.as_mut_ptr(), outputs.as_mut_ptr()) };
         Ok(())
+    }
+
+    /// The error for buffers of the wrong lengths (the cold path of [`Kernel::eval`]):
+    /// the first buffer, inputs first, whose length differs from the layout's.
+    #[cold]
+    #[inline(never)]
+    fn length_error(&self, inputs: usize, state: usize, outputs: usize) -> BufferError {
+        let got = [inputs, state, outputs];
+        let k = (0..3).find(|&k| got[k] != self.lens[k]).unwrap_or(0);
+        BufferError {
+            buffer: [Buffer::Input, Buffer::State, Buffer::Output][k],
+            expected: self.lens[k],
+            got: got[k],
+        }
     }
 }
 
@@ -116,6 +144,7 @@ impl Executable {
     }
 
     /// Runs one cycle (see [`Kernel::eval`] and [`Interpreter::eval`]).
+    #[inline]
     pub fn eval(
         &mut self,
         inputs: &[f64],
