@@ -29,12 +29,18 @@ fn internal(what: &str, e: impl std::fmt::Display) -> InternalError {
     InternalError::new(format!("{what}: {e}"))
 }
 
-/// A module for the host with `opt_level=speed` and the math wrappers as symbols.
+/// A module for the host with `opt_level=none` and the math wrappers as symbols.
+///
+/// `none`, because our own passes already fold, CSE and remove dead code, and the
+/// translator places every instruction (arithmetic in IR order, loads at first use:
+/// see [`translate`]). `speed` would re-place pure instructions depth-first from each
+/// store, which measured slower here for every benchmarked law (PID at 6 joints 1.11×
+/// the hand-written nalgebra law with `none`, 1.23× with `speed`; see
+/// `benches/kernels.rs`), and it costs compile time.
 fn new_module() -> Result<JITModule, InternalError> {
     let mut flags = settings::builder();
-    // Speed: the load flags below only pay off with the optimising pipeline.
     flags
-        .set("opt_level", "speed")
+        .set("opt_level", "none")
         .map_err(|e| internal("opt_level", e))?;
     // The JIT resolves symbols to absolute addresses, so no PIC and no colocated libcalls.
     flags
@@ -98,7 +104,7 @@ fn build(module: &mut JITModule, ctx: &mut Context, p: &Program) -> Result<FuncI
     ctx.func.name = UserFuncName::user(0, id.as_u32());
     let mut fctx = FunctionBuilderContext::new();
     let builder = FunctionBuilder::new(&mut ctx.func, &mut fctx);
-    Translator::new(builder, module, p.insts.len()).translate_program(p)?;
+    Translator::new(builder, module, p).translate_program(p)?;
     Ok(id)
 }
 

@@ -2,8 +2,16 @@
 //! translator context and one `translate_*` method per family of operations.
 //!
 //! The generated function has one block and no control flow: the kernel ABI is
-//! `extern "C" fn(inputs: *const f64, state: *mut f64, outputs: *mut f64)`. Values are
-//! emitted in IR order, so the operation order is the interpreter's.
+//! `extern "C" fn(inputs: *const f64, state: *mut f64, outputs: *mut f64)`. Every value
+//! computes exactly the IR's operation on the IR's operands, so results are the
+//! interpreter's bit for bit.
+//!
+//! **Order.** Cranelift runs with `opt_level=none` (see [`super::new_module`]), so the
+//! machine code follows the order of the CLIF emitted here: arithmetic in IR order
+//! (lowering emits each vector operation word by word, which interleaves independent
+//! chains), while input words and constants are emitted at their first use, so a load
+//! folds into its user as a memory operand instead of occupying a register from the
+//! top of the kernel. State loads stay at their IR position, before any store.
 
 use crate::error::InternalError;
 use crate::interp::math;
@@ -21,8 +29,11 @@ type ClifValue = cranelift_codegen::ir::Value;
 pub struct Translator<'a, 'b> {
     pub builder: FunctionBuilder<'a>,
     pub module: &'b mut JITModule,
-    /// The CLIF value of each IR value (`None` for stores).
+    /// The CLIF value of each IR value: `None` for stores, and until first use for
+    /// input words and constants.
     values: Vec<Option<ClifValue>>,
+    /// For each IR value, how to materialise it at its first use, if it waits for one.
+    deferred: Vec<Option<Deferred>>,
     inputs: ClifValue,
     state: ClifValue,
     outputs: ClifValue,
@@ -30,9 +41,18 @@ pub struct Translator<'a, 'b> {
     calls: HashMap<&'static str, FuncRef>,
 }
 
+/// A value emitted at its first use rather than at its IR position.
+#[derive(Clone, Copy, Debug)]
+enum Deferred {
+    /// Word `offset` of the read-only input buffer.
+    Input(u32),
+    /// An `f64` constant.
+    Const(f64),
+}
+
 impl<'a, 'b> Translator<'a, 'b> {
     /// Starts the single block and binds the three buffer pointers.
-    pub fn new(mut builder: FunctionBuilder<'a>, module: &'b mut JITModule, n: usize) -> Self {
+    pub fn new(mut builder: FunctionBuilder<'a>, module: &'b mut JITModule, p: &Program) -> Self {
         let block = builder.create_block();
         // The entry block receives the function's parameters as block parameters.
         builder.append_block_params_for_function_params(block);
@@ -40,10 +60,23 @@ impl<'a, 'b> Translator<'a, 'b> {
         // Straight-line code has no predecessors to wait for, so seal at once.
         builder.seal_block(block);
         let params = builder.block_params(block).to_vec();
+        let deferred = p
+            .insts
+            .iter()
+            .map(|inst| match *inst {
+                Inst::Load {
+                    buf: Buffer::Input,
+                    offset,
+                } => Some(Deferred::Input(offset)),
+                Inst::Const(c) => Some(Deferred::Const(c)),
+                _ => None,
+            })
+            .collect();
         Translator {
             builder,
             module,
-            values: Vec::with_capacity(n),
+            values: Vec::with_capacity(p.insts.len()),
+            deferred,
             inputs: params[0],
             state: params[1],
             outputs: params[2],
@@ -55,7 +88,7 @@ impl<'a, 'b> Translator<'a, 'b> {
     pub fn translate_program(mut self, p: &Program) -> Result<(), InternalError> {
         for (i, inst) in p.insts.iter().enumerate() {
             let v = self
-                .translate_inst(inst)
+                .translate_at(i, inst)
                 .map_err(|e| InternalError::new(format!("`{}` inst {i} {inst:?}: {e}", p.name)))?;
             self.values.push(v);
         }
@@ -65,12 +98,40 @@ impl<'a, 'b> Translator<'a, 'b> {
         Ok(())
     }
 
-    fn arg(&self, v: Value) -> Result<ClifValue, String> {
-        self.values
-            .get(v.0 as usize)
-            .copied()
-            .flatten()
-            .ok_or_else(|| format!("operand {v:?} has no value"))
+    /// Translates instruction `i`, or nothing yet for a value that waits for its first
+    /// use.
+    fn translate_at(&mut self, i: usize, inst: &Inst) -> Result<Option<ClifValue>, String> {
+        if self.deferred[i].is_some() {
+            return Ok(None);
+        }
+        self.translate_inst(inst)
+    }
+
+    /// The CLIF value of `v`, emitted on first use if it waits for one.
+    fn arg(&mut self, v: Value) -> Result<ClifValue, String> {
+        let i = v.0 as usize;
+        if let Some(x) = self.values.get(i).copied().flatten() {
+            return Ok(x);
+        }
+        let x = match self.deferred.get(i).copied().flatten() {
+            Some(Deferred::Const(c)) => self.builder.ins().f64const(c),
+            Some(Deferred::Input(offset)) => self.translate_load(Buffer::Input, offset)?,
+            None => return Err(format!("operand {v:?} has no value")),
+        };
+        let slot = self
+            .values
+            .get_mut(i)
+            .ok_or_else(|| format!("operand {v:?} is used before it is defined"))?;
+        *slot = Some(x);
+        Ok(x)
+    }
+
+    /// Whether `v` is an input word or constant not yet emitted: emitting it last, as
+    /// the right operand, lets it fold into its user as a memory operand.
+    fn is_fresh_leaf(&self, v: Value) -> bool {
+        let i = v.0 as usize;
+        self.deferred.get(i).copied().flatten().is_some()
+            && self.values.get(i).copied().flatten().is_none()
     }
 
     fn translate_inst(&mut self, inst: &Inst) -> Result<Option<ClifValue>, String> {
@@ -124,6 +185,13 @@ impl<'a, 'b> Translator<'a, 'b> {
         lhs: Value,
         rhs: Value,
     ) -> Result<ClifValue, String> {
+        // IEEE addition and multiplication are commutative (up to which NaN comes out,
+        // and any NaN is as good as another), so a fresh load goes on the right, last,
+        // where it can fold into the instruction.
+        let swap = matches!(op, BinaryOp::Add | BinaryOp::Mul)
+            && self.is_fresh_leaf(lhs)
+            && !self.is_fresh_leaf(rhs);
+        let (lhs, rhs) = if swap { (rhs, lhs) } else { (lhs, rhs) };
         let (a, b) = (self.arg(lhs)?, self.arg(rhs)?);
         let ins = self.builder.ins();
         Ok(match op {
@@ -207,8 +275,9 @@ impl<'a, 'b> Translator<'a, 'b> {
         let off = Self::byte_offset(offset)?;
         let (base, flags) = match buf {
             // The input buffer is read-only for the whole call, so its loads may be
-            // hoisted or sunk freely: this lets Cranelift load each input next to its
-            // use instead of loading everything first and spilling (DESIGN §7).
+            // hoisted or sunk freely (DESIGN §7). At opt_level none the translator
+            // itself emits each input word at its first use; the flags state the
+            // freedom for any pass that can use it.
             Buffer::Input => (
                 self.inputs,
                 MemFlagsData::trusted().with_readonly().with_can_move(),
