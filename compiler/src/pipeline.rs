@@ -1,5 +1,5 @@
-//! The whole compile, text to counted program: check → lower → optimise → count →
-//! budget. This is what the command-line program, the runtime's hot swap and the tests
+//! The whole compile, text to counted program: check → lower → optimise → schedule →
+//! count → budget. This is what the command-line program, the runtime's hot swap and the tests
 //! call; backends are built from [`Compiled::program`].
 
 use crate::branches::{branches, BranchCost};
@@ -74,7 +74,8 @@ pub fn compile(sources: &Sources, options: &Options) -> Result<Compiled, Vec<Dia
         return Err(diags);
     };
     let (lowered, conditionals) = crate::lower::lower_with_conditionals(&law, &sources.map);
-    let program = crate::passes::optimize(lowered);
+    // Demand order for the backends, after the optimiser (it repeats input loads).
+    let program = crate::passes::schedule::schedule(crate::passes::optimize(lowered));
     let report = count(&program);
     let branches = branches(&program, &conditionals, &sources.map);
     let budget = match &law.budget {

@@ -5,10 +5,12 @@
 //! ([`simplify`]) and hash-consed ([`cse`]). A backward sweep ([`dce`]) then drops
 //! everything no store depends on. [`optimize`] runs both once (which is a fixed point) and keeps
 //! the side tables (`spans`, `term_of`, `named`) in step by renumbering values.
+//! [`schedule`] then puts the optimised program in demand order for the backends.
 
 pub mod cse;
 pub mod dce;
 pub mod fold;
+pub mod schedule;
 pub mod simplify;
 
 use crate::ir::{Inst, Program, Value};
