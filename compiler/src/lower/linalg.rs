@@ -70,8 +70,8 @@ impl Lowerer<'_> {
         for k in 0..n {
             let raw: Vec<E> = m.elems[k * n..(k + 1) * n].to_vec();
             self.scale_row(&mut m, &mut x, k);
-            for i in k + 1..n {
-                let f = if symmetric { raw[i] } else { m.get(i, k) };
+            for (i, &upper) in raw.iter().enumerate().skip(k + 1) {
+                let f = if symmetric { upper } else { m.get(i, k) };
                 let from = if symmetric { i } else { k + 1 };
                 self.eliminate(&mut m, &mut x, (i, k), f, from);
             }

@@ -84,10 +84,7 @@ impl Table {
     /// that `inst` will be the value `next` and returns `None`. One hash and one probe
     /// per instruction.
     pub fn intern(&mut self, inst: &Inst, next: Value) -> Option<Value> {
-        let Some(k) = key(inst) else {
-            return None;
-        };
-        match self.seen.entry(k) {
+        match self.seen.entry(key(inst)?) {
             Entry::Occupied(e) => Some(*e.get()),
             Entry::Vacant(e) => {
                 e.insert(next);

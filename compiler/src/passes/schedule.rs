@@ -59,8 +59,8 @@ pub fn schedule(mut p: Program) -> Program {
         term_of: Vec::with_capacity(n),
         stack: Vec::new(),
     };
-    for i in 0..n {
-        match p.insts[i] {
+    for (i, (inst, used)) in p.insts.iter().zip(&used).enumerate() {
+        match *inst {
             Inst::Store {
                 buf: Buffer::State,
                 offset,
@@ -72,7 +72,7 @@ pub fn schedule(mut p: Program) -> Program {
                 s.place(i as u32);
             }
             Inst::Store { .. } => s.place(i as u32),
-            _ if !used[i] => s.place(i as u32),
+            _ if !used => s.place(i as u32),
             _ => {}
         }
     }
