@@ -9,7 +9,9 @@
 //! registered as JIT symbols, so both backends run the same libm code and agree bit for
 //! bit.
 
+pub mod slp;
 pub mod translate;
+mod vector;
 
 use crate::error::InternalError;
 use crate::interp::math;
@@ -34,9 +36,9 @@ fn internal(what: &str, e: impl std::fmt::Display) -> InternalError {
 /// `none`, because our own passes already fold, CSE and remove dead code, and the
 /// translator places every instruction (arithmetic in IR order, loads at first use:
 /// see [`translate`]). `speed` would re-place pure instructions depth-first from each
-/// store, which measured slower here for every benchmarked law (PID at 6 joints 1.11×
-/// the hand-written nalgebra law with `none`, 1.23× with `speed`; see
-/// `benches/kernels.rs`), and it costs compile time.
+/// store, which measured slower here for every benchmarked law (with pairing, PID at
+/// 6 joints ran at 1.11× the hand-written nalgebra law with `none` and 1.23× with
+/// `speed`; see `benches/kernels.rs`), and it costs compile time.
 fn new_module() -> Result<JITModule, InternalError> {
     let mut flags = settings::builder();
     flags

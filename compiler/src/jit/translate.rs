@@ -12,7 +12,11 @@
 //! chains), while input words and constants are emitted at their first use, so a load
 //! folds into its user as a memory operand instead of occupying a register from the
 //! top of the kernel. State loads stay at their IR position, before any store.
+//!
+//! **Pairs.** Instructions the [`slp`](super::slp) plan packs become one `f64x2`
+//! instruction, emitted where the later lane would be (see [`super::vector`]).
 
+use super::slp::{Plan, StoreRole};
 use crate::error::InternalError;
 use crate::interp::math;
 use crate::ir::{BinaryOp, Buffer, CmpOp, Inst, Program, UnaryOp, Value};
@@ -30,20 +34,26 @@ pub struct Translator<'a, 'b> {
     pub builder: FunctionBuilder<'a>,
     pub module: &'b mut JITModule,
     /// The CLIF value of each IR value: `None` for stores, and until first use for
-    /// input words and constants.
-    values: Vec<Option<ClifValue>>,
+    /// input words, constants and packed lanes.
+    pub(super) values: Vec<Option<ClifValue>>,
     /// For each IR value, how to materialise it at its first use, if it waits for one.
     deferred: Vec<Option<Deferred>>,
-    inputs: ClifValue,
-    state: ClifValue,
-    outputs: ClifValue,
+    pub(super) inputs: ClifValue,
+    pub(super) state: ClifValue,
+    pub(super) outputs: ClifValue,
     /// Imported library functions, by symbol name, declared once per function.
     calls: HashMap<&'static str, FuncRef>,
+    /// Which instructions run in pairs.
+    pub(super) plan: Plan,
+    /// The `f64x2` value of each pack, once emitted.
+    pub(super) vectors: Vec<Option<ClifValue>>,
+    /// Vectors built from two values (splats, gathers, constants), by value pair.
+    pub(super) gathered: HashMap<(Value, Value), ClifValue>,
 }
 
 /// A value emitted at its first use rather than at its IR position.
 #[derive(Clone, Copy, Debug)]
-enum Deferred {
+pub(super) enum Deferred {
     /// Word `offset` of the read-only input buffer.
     Input(u32),
     /// An `f64` constant.
@@ -81,6 +91,9 @@ impl<'a, 'b> Translator<'a, 'b> {
             state: params[1],
             outputs: params[2],
             calls: HashMap::new(),
+            plan: super::slp::plan(p),
+            vectors: Vec::new(),
+            gathered: HashMap::new(),
         }
     }
 
@@ -88,7 +101,7 @@ impl<'a, 'b> Translator<'a, 'b> {
     pub fn translate_program(mut self, p: &Program) -> Result<(), InternalError> {
         for (i, inst) in p.insts.iter().enumerate() {
             let v = self
-                .translate_at(i, inst)
+                .translate_at(p, i, inst)
                 .map_err(|e| InternalError::new(format!("`{}` inst {i} {inst:?}: {e}", p.name)))?;
             self.values.push(v);
         }
@@ -98,25 +111,48 @@ impl<'a, 'b> Translator<'a, 'b> {
         Ok(())
     }
 
-    /// Translates instruction `i`, or nothing yet for a value that waits for its first
-    /// use.
-    fn translate_at(&mut self, i: usize, inst: &Inst) -> Result<Option<ClifValue>, String> {
+    /// Translates instruction `i`: nothing yet for a value that waits for its first use
+    /// or for a packed lane (its pack is emitted at [`Plan::emit_at`]), a store by its
+    /// role in the plan, anything else as a scalar.
+    fn translate_at(
+        &mut self,
+        p: &Program,
+        i: usize,
+        inst: &Inst,
+    ) -> Result<Option<ClifValue>, String> {
         if self.deferred[i].is_some() {
             return Ok(None);
         }
-        self.translate_inst(inst)
+        if let Some(l) = self.plan.lane(Value(i as u32)) {
+            if self.plan.emit_at(p, l.pack) == Some(i) {
+                self.translate_pack(p, l.pack)?;
+            }
+            return Ok(None);
+        }
+        match (self.plan.store_role(i), inst) {
+            (StoreRole::Scalar, _) => self.translate_inst(inst),
+            (StoreRole::Deferred, _) => Ok(None),
+            (StoreRole::Pair { pack, offset }, Inst::Store { buf, .. }) => {
+                self.translate_vector_store(*buf, offset, pack)?;
+                Ok(None)
+            }
+            (StoreRole::Pair { .. }, _) => Err("a store pair on a non-store".into()),
+        }
     }
 
-    /// The CLIF value of `v`, emitted on first use if it waits for one.
-    fn arg(&mut self, v: Value) -> Result<ClifValue, String> {
+    /// The scalar CLIF value of `v`: emitted on first use if it waits for one,
+    /// extracted from its pack if it is a lane.
+    pub(super) fn arg(&mut self, v: Value) -> Result<ClifValue, String> {
         let i = v.0 as usize;
         if let Some(x) = self.values.get(i).copied().flatten() {
             return Ok(x);
         }
-        let x = match self.deferred.get(i).copied().flatten() {
-            Some(Deferred::Const(c)) => self.builder.ins().f64const(c),
-            Some(Deferred::Input(offset)) => self.translate_load(Buffer::Input, offset)?,
-            None => return Err(format!("operand {v:?} has no value")),
+        let x = match (self.deferred.get(i).copied().flatten(), self.plan.lane(v)) {
+            (Some(Deferred::Const(c)), _) => self.builder.ins().f64const(c),
+            // Even for a packed word: a second load is cheaper than a lane shuffle.
+            (Some(Deferred::Input(offset)), _) => self.translate_load(Buffer::Input, offset)?,
+            (_, Some(l)) => self.extract(l)?,
+            (_, None) => return Err(format!("operand {v:?} has no value")),
         };
         let slot = self
             .values
@@ -126,9 +162,14 @@ impl<'a, 'b> Translator<'a, 'b> {
         Ok(x)
     }
 
+    /// How `v` is materialised at its first use, if it waits for one.
+    pub(super) fn deferred_of(&self, v: Value) -> Option<Deferred> {
+        self.deferred.get(v.0 as usize).copied().flatten()
+    }
+
     /// Whether `v` is an input word or constant not yet emitted: emitting it last, as
     /// the right operand, lets it fold into its user as a memory operand.
-    fn is_fresh_leaf(&self, v: Value) -> bool {
+    pub(super) fn is_fresh_leaf(&self, v: Value) -> bool {
         let i = v.0 as usize;
         self.deferred.get(i).copied().flatten().is_some()
             && self.values.get(i).copied().flatten().is_none()
@@ -264,14 +305,14 @@ impl<'a, 'b> Translator<'a, 'b> {
     }
 
     /// Byte offset of word `offset`, as Cranelift's 32-bit immediate.
-    fn byte_offset(offset: u32) -> Result<i32, String> {
+    pub(super) fn byte_offset(offset: u32) -> Result<i32, String> {
         offset
             .checked_mul(8)
             .and_then(|o| i32::try_from(o).ok())
             .ok_or_else(|| format!("word offset {offset} too large for a load immediate"))
     }
 
-    fn translate_load(&mut self, buf: Buffer, offset: u32) -> Result<ClifValue, String> {
+    pub(super) fn translate_load(&mut self, buf: Buffer, offset: u32) -> Result<ClifValue, String> {
         let off = Self::byte_offset(offset)?;
         let (base, flags) = match buf {
             // The input buffer is read-only for the whole call, so its loads may be

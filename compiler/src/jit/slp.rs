@@ -1,0 +1,506 @@
+//! Pairing: which scalar IR instructions the JIT runs two at a time as one `f64x2`
+//! instruction (superword-level parallelism).
+//!
+//! Lowering expands every vector and matrix operation word by word, so words k and k+1
+//! of one source value are usually computed by the same instructions on neighbouring
+//! words of the inputs. [`plan`] finds such pairs and groups them into *packs*: lane 0
+//! and lane 1 of one two-lane instruction. A pack's operands are another pack (lane for
+//! lane), one scalar in both lanes (a splat), or two scalars gathered into a vector.
+//!
+//! **Results stay bit-equal to the interpreter.** A pack only combines two instructions
+//! of the same operation; each lane performs exactly the IEEE operation its scalar did,
+//! on the same operands, with one rounding. Nothing is reassociated or fused, so the
+//! operation order of every value is the interpreter's.
+//!
+//! Pairs are grown top-down from *seeds* — pairs of stores to neighbouring words, and
+//! neighbouring words of each named value (`let`s, outputs, state) — and a seed's pairs
+//! are kept only when they save more floating-point work than the shuffles they need
+//! ([`Cost`]). Finally [`legalize`] undoes any pack that could not be emitted in
+//! instruction order.
+
+use crate::ir::{BinaryOp, Buffer, Inst, Program, UnaryOp, Value};
+
+/// Index of a pack in a [`Plan`].
+pub type PackId = u32;
+
+/// Where an IR value lives when it is one lane of a pack.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Lane {
+    pub pack: PackId,
+    pub lane: u8,
+}
+
+/// How a pack receives one of its operands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Operand {
+    /// The operand pair is itself a pack, lane for lane.
+    Pack(PackId),
+    /// Both lanes read the same scalar.
+    Splat(Value),
+    /// Two different values, each a scalar or a lane of some pack.
+    Gather(Value, Value),
+}
+
+/// What the translator does at a store.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StoreRole {
+    /// An ordinary scalar store.
+    Scalar,
+    /// The first store of a vector pair: emitted together with the second.
+    Deferred,
+    /// The second store of a pair: store the pack at word `offset` (its lane 0's word).
+    Pair { pack: PackId, offset: u32 },
+}
+
+/// The pairing decisions for one program.
+#[derive(Clone, Debug, Default)]
+pub struct Plan {
+    /// The lanes of every pack; `None` for a pack that was undone.
+    packs: Vec<Option<[Value; 2]>>,
+    /// For each IR value, its lane if it is packed.
+    lane: Vec<Option<Lane>>,
+    /// For each instruction, its role if it is a store.
+    stores: Vec<StoreRole>,
+}
+
+impl Plan {
+    /// The lane `v` occupies, if it is packed.
+    pub fn lane(&self, v: Value) -> Option<Lane> {
+        self.lane.get(v.0 as usize).copied().flatten()
+    }
+
+    /// The two values of pack `id`.
+    pub fn lanes(&self, id: PackId) -> Option<[Value; 2]> {
+        self.packs.get(id as usize).copied().flatten()
+    }
+
+    /// The packs in use, with their lanes.
+    pub fn packs(&self) -> impl Iterator<Item = (PackId, [Value; 2])> + '_ {
+        self.packs
+            .iter()
+            .enumerate()
+            .filter_map(|(i, lanes)| lanes.map(|l| (i as PackId, l)))
+    }
+
+    /// What to do at instruction `i` if it is a store.
+    pub fn store_role(&self, i: usize) -> StoreRole {
+        self.stores.get(i).copied().unwrap_or(StoreRole::Scalar)
+    }
+
+    /// The instruction index at which pack `id` is emitted: a load pair at its first
+    /// load (a state word may be stored after its load), anything else once both of
+    /// its lanes' operands exist, at its later lane.
+    pub fn emit_at(&self, p: &Program, id: PackId) -> Option<usize> {
+        let [a, b] = self.lanes(id)?;
+        let (a, b) = (a.0 as usize, b.0 as usize);
+        Some(match p.insts[a] {
+            Inst::Load { .. } => a.min(b),
+            _ => a.max(b),
+        })
+    }
+
+    /// How pack `id` receives operand number `k` of its instruction.
+    pub fn operand(&self, p: &Program, id: PackId, k: usize) -> Option<Operand> {
+        let [a, b] = self.lanes(id)?;
+        let xa = p.insts[a.0 as usize].args().nth(k)?;
+        let xb = p.insts[b.0 as usize].args().nth(k)?;
+        Some(self.pair_operand(xa, xb))
+    }
+
+    /// Turns pack `id` back into two scalars.
+    fn undo(&mut self, id: PackId) {
+        if let Some(lanes) = self.packs.get_mut(id as usize).and_then(Option::take) {
+            for v in lanes {
+                self.lane[v.0 as usize] = None;
+            }
+        }
+    }
+
+    fn pair_operand(&self, xa: Value, xb: Value) -> Operand {
+        if xa == xb {
+            return Operand::Splat(xa);
+        }
+        match (self.lane(xa), self.lane(xb)) {
+            (Some(la), Some(lb)) if la.pack == lb.pack && la.lane == 0 && lb.lane == 1 => {
+                Operand::Pack(la.pack)
+            }
+            _ => Operand::Gather(xa, xb),
+        }
+    }
+}
+
+/// The price of what pairing adds and removes, in half operations of the floating-point
+/// pipes (arithmetic and shuffles compete for them; loads do not).
+struct Cost;
+
+impl Cost {
+    /// Two arithmetic instructions become one.
+    const ARITH: i32 = 2;
+    /// Two loads become one: no floating-point work, a little decode bandwidth.
+    const LOAD: i32 = 0;
+    /// A broadcast of a computed scalar to both lanes (a broadcast load is free).
+    const SPLAT: i32 = 2;
+    /// Building a vector from two lanes of existing vectors: one shuffle.
+    const SHUFFLE: i32 = 2;
+    /// Building a vector from two loads: a broadcast load and an insert.
+    const GATHER_LOADS: i32 = 2;
+    /// Building a vector from two computed scalars: a broadcast and an insert.
+    const GATHER: i32 = 4;
+    /// Moving lane 1 out for a scalar user.
+    const EXTRACT: i32 = 2;
+}
+
+/// Deepest operand chain followed from a seed.
+const MAX_DEPTH: u32 = 48;
+
+/// Pairs tried per instruction of the program before seeding stops, so that pairing
+/// stays linear in the program's size however many seed groups fail.
+const STEPS_PER_INST: usize = 32;
+
+/// Rounds of [`legalize`] before it gives up and undoes every pack.
+const LEGALIZE_ROUNDS: usize = 16;
+
+/// Decides the packs of `p` (see the module documentation).
+pub fn plan(p: &Program) -> Plan {
+    let mut b = Builder::new(p);
+    for group in store_seeds(p) {
+        b.try_group(&group);
+    }
+    for named in &p.named {
+        let group: Vec<[Value; 2]> = named.values.chunks_exact(2).map(|w| [w[0], w[1]]).collect();
+        b.try_group(&group);
+    }
+    let mut plan = Plan {
+        packs: b.packs,
+        lane: b.lane,
+        stores: vec![StoreRole::Scalar; p.insts.len()],
+    };
+    legalize(p, &mut plan);
+    assign_stores(p, &mut plan);
+    plan
+}
+
+/// Runs of stores to consecutive words of one buffer, as value pairs (word k, k+1).
+fn store_seeds(p: &Program) -> Vec<Vec<[Value; 2]>> {
+    let mut stores: Vec<(Buffer, u32, Value)> = p
+        .insts
+        .iter()
+        .filter_map(|inst| match *inst {
+            Inst::Store { buf, offset, value } => Some((buf, offset, value)),
+            _ => None,
+        })
+        .collect();
+    stores.sort_by_key(|&(buf, offset, _)| (buf as u8, offset));
+    let mut groups: Vec<Vec<[Value; 2]>> = Vec::new();
+    let mut i = 0;
+    while i + 1 < stores.len() {
+        let (buf, offset, v) = stores[i];
+        let (buf2, offset2, w) = stores[i + 1];
+        if buf == buf2 && offset2 == offset + 1 {
+            let contiguous = i > 0 && {
+                let (pb, po, _) = stores[i - 1];
+                pb == buf && po + 1 == offset
+            };
+            match groups.last_mut() {
+                Some(g) if contiguous => g.push([v, w]),
+                _ => groups.push(vec![[v, w]]),
+            }
+            i += 2;
+        } else {
+            i += 1;
+        }
+    }
+    groups
+}
+
+/// Grows packs from seeds and keeps or undoes each seed group as a whole.
+struct Builder<'p> {
+    p: &'p Program,
+    packs: Vec<Option<[Value; 2]>>,
+    lane: Vec<Option<Lane>>,
+    /// Users of each value (instruction indices).
+    users: Vec<Vec<u32>>,
+    /// Scalars already broadcast by an accepted pack (a second splat is free: CSE).
+    splatted: Vec<bool>,
+    /// The packs and newly broadcast scalars of the group being tried.
+    trial: Vec<PackId>,
+    trial_splats: Vec<Value>,
+    in_trial_splats: Vec<bool>,
+    /// Floating-point work saved minus work added by the group being tried.
+    gain: i32,
+    /// Pairs tried so far, and the most allowed.
+    steps: usize,
+    max_steps: usize,
+}
+
+impl<'p> Builder<'p> {
+    fn new(p: &'p Program) -> Self {
+        let n = p.insts.len();
+        let mut users = vec![Vec::new(); n];
+        for (i, inst) in p.insts.iter().enumerate() {
+            for a in inst.args() {
+                if let Some(u) = users.get_mut(a.0 as usize) {
+                    u.push(i as u32);
+                }
+            }
+        }
+        Builder {
+            p,
+            packs: Vec::new(),
+            lane: vec![None; n],
+            users,
+            splatted: vec![false; n],
+            trial: Vec::new(),
+            trial_splats: Vec::new(),
+            in_trial_splats: vec![false; n],
+            gain: 0,
+            steps: 0,
+            max_steps: STEPS_PER_INST.saturating_mul(n),
+        }
+    }
+
+    fn inst(&self, v: Value) -> Option<&'p Inst> {
+        self.p.insts.get(v.0 as usize)
+    }
+
+    /// Tries every pair of a group; keeps them all if together they pay.
+    fn try_group(&mut self, group: &[[Value; 2]]) {
+        if self.steps > self.max_steps {
+            return;
+        }
+        self.trial.clear();
+        for v in self.trial_splats.drain(..) {
+            self.in_trial_splats[v.0 as usize] = false;
+        }
+        self.gain = 0;
+        for &[a, b] in group {
+            self.build(a, b, 0);
+        }
+        self.gain -= self.extract_cost();
+        if self.gain > 0 {
+            for &v in &self.trial_splats {
+                self.splatted[v.0 as usize] = true;
+            }
+        } else {
+            for &id in &self.trial {
+                if let Some(lanes) = self.packs[id as usize].take() {
+                    for v in lanes {
+                        self.lane[v.0 as usize] = None;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Lane 1 values of the trial with a user that is neither a pack nor a store: each
+    /// needs a shuffle to reach its scalar user.
+    fn extract_cost(&self) -> i32 {
+        let mut cost = 0;
+        for &id in &self.trial {
+            let Some([_, b]) = self.packs[id as usize] else {
+                continue;
+            };
+            let scalar_user = self.users[b.0 as usize].iter().any(|&u| {
+                self.lane[u as usize].is_none()
+                    && !matches!(self.p.insts[u as usize], Inst::Store { .. })
+            });
+            if scalar_user {
+                cost += Cost::EXTRACT;
+            }
+        }
+        cost
+    }
+
+    /// Makes `(a, b)` a pack if both compute the same operation, following operands.
+    /// Returns whether `(a, b)` is a pack afterwards.
+    fn build(&mut self, a: Value, b: Value, depth: u32) -> bool {
+        self.steps += 1;
+        if a == b {
+            return false;
+        }
+        match (self.lane[a.0 as usize], self.lane[b.0 as usize]) {
+            (None, None) => {}
+            (Some(x), Some(y)) => return x.pack == y.pack && x.lane == 0 && y.lane == 1,
+            _ => return false,
+        }
+        let (Some(ia), Some(ib)) = (self.inst(a), self.inst(b)) else {
+            return false;
+        };
+        if depth > MAX_DEPTH || ia.args().any(|x| x == b) || ib.args().any(|x| x == a) {
+            return false;
+        }
+        let gain = match (*ia, *ib) {
+            (
+                Inst::Load { buf, offset },
+                Inst::Load {
+                    buf: buf2,
+                    offset: offset2,
+                },
+            ) if buf == buf2 && buf != Buffer::Output && offset.checked_add(1) == Some(offset2) => {
+                Cost::LOAD
+            }
+            (Inst::Binary { op, .. }, Inst::Binary { op: op2, .. })
+                if op == op2 && vector_binary(op) =>
+            {
+                Cost::ARITH
+            }
+            (Inst::Unary { op, .. }, Inst::Unary { op: op2, .. })
+                if op == op2 && vector_unary(op) =>
+            {
+                Cost::ARITH
+            }
+            _ => return false,
+        };
+        let id = self.packs.len() as PackId;
+        self.packs.push(Some([a, b]));
+        self.lane[a.0 as usize] = Some(Lane { pack: id, lane: 0 });
+        self.lane[b.0 as usize] = Some(Lane { pack: id, lane: 1 });
+        self.trial.push(id);
+        self.gain += gain;
+        for (xa, xb) in ia.args().zip(ib.args()) {
+            self.operand(xa, xb, depth);
+        }
+        true
+    }
+
+    /// Packs an operand pair if possible, else charges for building it.
+    fn operand(&mut self, xa: Value, xb: Value, depth: u32) {
+        let is_const = |v: Value| matches!(self.inst(v), Some(Inst::Const(_)));
+        if is_const(xa) && is_const(xb) {
+            // Two constants become one constant-pool vector.
+            return;
+        }
+        let p = self.p;
+        let is_input = |v: Value| {
+            matches!(
+                p.insts.get(v.0 as usize),
+                Some(Inst::Load {
+                    buf: Buffer::Input,
+                    ..
+                })
+            )
+        };
+        if xa == xb {
+            let i = xa.0 as usize;
+            if !is_input(xa) && !self.splatted[i] && !self.in_trial_splats[i] {
+                self.in_trial_splats[i] = true;
+                self.trial_splats.push(xa);
+                self.gain -= Cost::SPLAT;
+            }
+            return;
+        }
+        if self.build(xa, xb, depth + 1) {
+            return;
+        }
+        let both_lanes = self.lane[xa.0 as usize].is_some() && self.lane[xb.0 as usize].is_some();
+        self.gain -= if both_lanes {
+            Cost::SHUFFLE
+        } else if is_input(xa) && is_input(xb) {
+            Cost::GATHER_LOADS
+        } else {
+            Cost::GATHER
+        };
+    }
+}
+
+/// Binary operations with an exact two-lane form.
+fn vector_binary(op: BinaryOp) -> bool {
+    matches!(
+        op,
+        BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul | BinaryOp::Div
+    )
+}
+
+/// Unary operations with an exact two-lane form.
+fn vector_unary(op: UnaryOp) -> bool {
+    matches!(op, UnaryOp::Neg | UnaryOp::Abs | UnaryOp::Sqrt)
+}
+
+/// Undoes packs until every scalar use of a lane comes after the pack is emitted.
+///
+/// The translator walks the instructions in order and emits a pack at
+/// [`Plan::emit_at`]; a scalar that reads a lane (directly, or through a splat or
+/// gather of another pack) must therefore come later. Undoing a pack turns its lanes
+/// into scalars at their own positions, which can expose another violation, so this
+/// repeats until nothing changes, or undoes every pack after [`LEGALIZE_ROUNDS`].
+fn legalize(p: &Program, plan: &mut Plan) {
+    for _ in 0..LEGALIZE_ROUNDS {
+        let mut undo: Vec<PackId> = Vec::new();
+        for (i, inst) in p.insts.iter().enumerate() {
+            let v = Value(i as u32);
+            let (at, vector_args) = match plan.lane(v) {
+                Some(l) => match plan.emit_at(p, l.pack) {
+                    Some(at) => (at, Some(l.pack)),
+                    None => (i, None),
+                },
+                None => (i, None),
+            };
+            for (k, x) in inst.args().enumerate() {
+                if let Some(id) = vector_args {
+                    if matches!(plan.operand(p, id, k), Some(Operand::Pack(_))) {
+                        continue;
+                    }
+                }
+                if let Some(l) = plan.lane(x) {
+                    if plan.emit_at(p, l.pack).is_none_or(|e| e >= at) {
+                        undo.push(l.pack);
+                    }
+                }
+            }
+        }
+        if undo.is_empty() {
+            return;
+        }
+        for id in undo {
+            plan.undo(id);
+        }
+    }
+    for id in 0..plan.packs.len() as PackId {
+        plan.undo(id);
+    }
+}
+
+/// Pairs stores to words k, k+1 of a buffer whose values are one pack in lane order.
+fn assign_stores(p: &Program, plan: &mut Plan) {
+    let mut by_word: std::collections::HashMap<(u8, u32), usize> = Default::default();
+    for (i, inst) in p.insts.iter().enumerate() {
+        if let Inst::Store { buf, offset, .. } = *inst {
+            // A word stored twice keeps scalar stores: their order matters.
+            if by_word.insert((buf as u8, offset), i).is_some() {
+                by_word.insert((buf as u8, offset), usize::MAX);
+            }
+        }
+    }
+    for (i, inst) in p.insts.iter().enumerate() {
+        let Inst::Store { buf, offset, value } = *inst else {
+            continue;
+        };
+        let Some(l) = plan.lane(value) else { continue };
+        if l.lane != 0 || by_word.get(&(buf as u8, offset)) != Some(&i) {
+            continue;
+        }
+        let Some(&j) = offset
+            .checked_add(1)
+            .and_then(|o| by_word.get(&(buf as u8, o)))
+        else {
+            continue;
+        };
+        let partner = match p.insts.get(j) {
+            Some(Inst::Store { value, .. }) => plan.lane(*value),
+            _ => None,
+        };
+        if partner
+            == Some(Lane {
+                pack: l.pack,
+                lane: 1,
+            })
+        {
+            let (first, second) = (i.min(j), i.max(j));
+            plan.stores[first] = StoreRole::Deferred;
+            plan.stores[second] = StoreRole::Pair {
+                pack: l.pack,
+                offset,
+            };
+        }
+    }
+}

@@ -1,0 +1,262 @@
+//! The JIT's two-lane packing ([`servolaw_compiler::jit::slp`]) against the reference
+//! interpreter: random programs shaped like lowered vector and matrix code — adjacent
+//! and strided input words, elementwise chains, swapped and broadcast lanes,
+//! row-major and transposed matrix–vector products, state read at the top and written
+//! at the bottom, outputs stored in any order — fed NaN, infinities, signed zeros and
+//! subnormals. The JIT must agree bit for bit (any NaN equals any NaN), and the plans
+//! must really use every kind of operand, or the test would prove nothing.
+
+mod common;
+
+use common::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use servolaw_compiler::ir::{BinaryOp, CmpOp, Inst, Program, UnaryOp, Value};
+use servolaw_compiler::jit::slp::{self, Operand, StoreRole};
+use servolaw_compiler::{verify, Interpreter, Kernel};
+
+const INPUTS: u32 = 96;
+
+/// A random program over vectors of length `n`, built word by word as lowering does.
+fn vector_program(rng: &mut impl Rng, n: usize) -> Program {
+    let state = n as u32;
+    let mut b = B::new(INPUTS, state, 2 * n as u32);
+    let mut vecs: Vec<Vec<Value>> = Vec::new();
+    // State is read before anything is stored (the IR's rule).
+    vecs.push((0..state).map(|k| b.state(k)).collect());
+    for _ in 0..rng.random_range(2..5) {
+        vecs.push(input_vector(rng, &mut b, n, 1));
+    }
+    for step in 0..rng.random_range(3..12) {
+        let v = vector_step(rng, &mut b, &vecs, n);
+        if rng.random_bool(0.3) {
+            b.name(&format!("v{step}"), v.clone());
+        }
+        vecs.push(v);
+    }
+    let out = vecs[vecs.len() - 1].clone();
+    let other = vecs[rng.random_range(1..vecs.len())].clone();
+    let mut order: Vec<usize> = (0..n).collect();
+    if rng.random_bool(0.3) {
+        order.reverse();
+    }
+    for &k in &order {
+        b.out(k as u32, out[k]);
+        b.out((n + k) as u32, other[k]);
+    }
+    let next = vecs[rng.random_range(1..vecs.len())].clone();
+    for (k, v) in next.into_iter().enumerate() {
+        b.set_state(k as u32, v);
+    }
+    b.finish()
+}
+
+/// `n` input words from a random base with the given stride.
+fn input_vector(rng: &mut impl Rng, b: &mut B, n: usize, stride: u32) -> Vec<Value> {
+    let base = rng.random_range(0..INPUTS - stride * n as u32);
+    (0..n as u32).map(|k| b.input(base + stride * k)).collect()
+}
+
+/// One vector operation on earlier vectors.
+fn vector_step(rng: &mut impl Rng, b: &mut B, vecs: &[Vec<Value>], n: usize) -> Vec<Value> {
+    let pick = |rng: &mut dyn rand::RngCore| vecs[rng.random_range(0..vecs.len())].clone();
+    let ops = [
+        BinaryOp::Add,
+        BinaryOp::Sub,
+        BinaryOp::Mul,
+        BinaryOp::Div,
+        BinaryOp::Max,
+    ];
+    match rng.random_range(0..9) {
+        0..=2 => {
+            let (x, y) = (pick(rng), pick(rng));
+            let op = ops[rng.random_range(0..ops.len())];
+            (0..n).map(|k| b.bin(op, x[k], y[k])).collect()
+        }
+        3 => {
+            let x = pick(rng);
+            let op =
+                [UnaryOp::Neg, UnaryOp::Abs, UnaryOp::Sqrt, UnaryOp::Sin][rng.random_range(0..4)];
+            (0..n).map(|k| b.un(op, x[k])).collect()
+        }
+        4 => {
+            // Lanes swapped in pairs, or one word broadcast.
+            let (x, y) = (pick(rng), pick(rng));
+            let j = rng.random_range(0..n);
+            let swap = rng.random_bool(0.5);
+            (0..n)
+                .map(|k| {
+                    let xk = if swap { x[(k ^ 1).min(n - 1)] } else { x[j] };
+                    b.bin(BinaryOp::Mul, xk, y[k])
+                })
+                .collect()
+        }
+        5 => {
+            // A strided input (a matrix column) or a constant vector.
+            let x = pick(rng);
+            let y = if rng.random_bool(0.5) {
+                let stride = rng.random_range(2..8);
+                input_vector(rng, b, n, stride)
+            } else {
+                let c = b.c(random_f64(rng));
+                vec![c; n]
+            };
+            (0..n).map(|k| b.bin(BinaryOp::Sub, x[k], y[k])).collect()
+        }
+        6 | 7 => {
+            let x = pick(rng);
+            matvec(rng, b, &x, n)
+        }
+        _ => {
+            let (x, y) = (pick(rng), pick(rng));
+            (0..n)
+                .map(|k| {
+                    let c = b.cmp(CmpOp::Lt, x[k], y[k]);
+                    b.select(c, x[k], y[k])
+                })
+                .collect()
+        }
+    }
+}
+
+/// `A x` for a row-major n×n input matrix, or `Aᵀ x`, each row summed left to right.
+fn matvec(rng: &mut impl Rng, b: &mut B, x: &[Value], n: usize) -> Vec<Value> {
+    let base = rng.random_range(0..INPUTS - (n * n) as u32);
+    let transposed = rng.random_bool(0.5);
+    (0..n)
+        .map(|i| {
+            let mut acc: Option<Value> = None;
+            for (m, &xm) in x.iter().enumerate() {
+                let (r, c) = if transposed { (m, i) } else { (i, m) };
+                let a = b.input(base + (r * n + c) as u32);
+                let t = b.bin(BinaryOp::Mul, a, xm);
+                acc = Some(match acc {
+                    Some(s) => b.bin(BinaryOp::Add, s, t),
+                    None => t,
+                });
+            }
+            acc.expect("n > 0")
+        })
+        .collect()
+}
+
+fn run(p: &Program, k: Option<&Kernel>, cycles: &[Vec<f64>], state0: &[f64]) -> Vec<Vec<f64>> {
+    let mut interp = Interpreter::new(p).expect("generated programs verify");
+    let mut state = state0.to_vec();
+    let mut trace = Vec::new();
+    for x in cycles {
+        let mut out = vec![0.0; p.layout.output_len as usize];
+        match k {
+            Some(k) => k.eval(x, &mut state, &mut out),
+            None => interp.eval(x, &mut state, &mut out),
+        }
+        .expect("lengths match");
+        trace.push(out);
+        trace.push(state.clone());
+    }
+    trace
+}
+
+/// What the plans used, summed over all programs.
+#[derive(Default, Debug)]
+struct Coverage {
+    packs: usize,
+    pack_operands: usize,
+    splats: usize,
+    gathers: usize,
+    store_pairs: usize,
+}
+
+fn cover(p: &Program, c: &mut Coverage) {
+    let plan = slp::plan(p);
+    for (id, [a, _]) in plan.packs() {
+        c.packs += 1;
+        let arity = p.insts[a.0 as usize].args().count();
+        for k in 0..arity {
+            match plan.operand(p, id, k) {
+                Some(Operand::Pack(_)) => c.pack_operands += 1,
+                Some(Operand::Splat(_)) => c.splats += 1,
+                Some(Operand::Gather(..)) => c.gathers += 1,
+                None => {}
+            }
+        }
+    }
+    c.store_pairs += (0..p.insts.len())
+        .filter(|&i| matches!(plan.store_role(i), StoreRole::Pair { .. }))
+        .count();
+}
+
+#[test]
+fn packed_kernels_agree_with_the_interpreter_on_2000_vector_programs() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x51f2);
+    let mut coverage = Coverage::default();
+    for case in 0..2000 {
+        let n = rng.random_range(1..9);
+        let p = vector_program(&mut rng, n);
+        verify(&p).unwrap_or_else(|e| panic!("case {case}: bad program: {e}"));
+        cover(&p, &mut coverage);
+        let cycles: Vec<Vec<f64>> = (0..3).map(|_| random_vec(&mut rng, INPUTS)).collect();
+        let state0 = random_vec(&mut rng, p.layout.state_len);
+        let k = Kernel::compile(&p).unwrap_or_else(|e| panic!("case {case}: {e}"));
+        let (want, got) = (
+            run(&p, None, &cycles, &state0),
+            run(&p, Some(&k), &cycles, &state0),
+        );
+        let agree = want.len() == got.len() && want.iter().zip(&got).all(|(a, b)| same_all(a, b));
+        assert!(agree, "case {case}: JIT differs\n{p}\n{want:?}\n{got:?}");
+    }
+    let c = &coverage;
+    assert!(
+        c.packs > 20_000
+            && c.pack_operands > 20_000
+            && c.splats > 5_000
+            && c.gathers > 5_000
+            && c.store_pairs > 2_000,
+        "the programs hardly exercised packing: {c:?}"
+    );
+}
+
+#[test]
+fn plans_pair_only_same_operations_with_independent_lanes() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x51f3);
+    for case in 0..300 {
+        let n = rng.random_range(1..9);
+        let p = vector_program(&mut rng, n);
+        let plan = slp::plan(&p);
+        for (_, [a, b]) in plan.packs() {
+            let (ia, ib) = (p.insts[a.0 as usize], p.insts[b.0 as usize]);
+            let same_op = match (ia, ib) {
+                (Inst::Binary { op, .. }, Inst::Binary { op: op2, .. }) => op == op2,
+                (Inst::Unary { op, .. }, Inst::Unary { op: op2, .. }) => op == op2,
+                (
+                    Inst::Load { buf, offset },
+                    Inst::Load {
+                        buf: b2,
+                        offset: o2,
+                    },
+                ) => buf == b2 && o2 == offset + 1,
+                _ => false,
+            };
+            assert!(same_op, "case {case}: {ia:?} paired with {ib:?}");
+            assert!(
+                !depends_on(&p, b, a) && !depends_on(&p, a, b),
+                "case {case}: lanes {a:?} and {b:?} depend on each other"
+            );
+        }
+    }
+}
+
+/// Whether `x` is computed from `y`.
+fn depends_on(p: &Program, x: Value, y: Value) -> bool {
+    let mut stack = vec![x];
+    let mut seen = vec![false; p.insts.len()];
+    while let Some(v) = stack.pop() {
+        if v == y {
+            return true;
+        }
+        if !std::mem::replace(&mut seen[v.0 as usize], true) {
+            stack.extend(p.insts[v.0 as usize].args());
+        }
+    }
+    false
+}
