@@ -164,6 +164,9 @@ struct Coverage {
     pack_operands: usize,
     splats: usize,
     gathers: usize,
+    /// Gathers of two lanes of packs (one shuffle), as row sums of products paired
+    /// along the rows take them.
+    shuffles: usize,
     store_pairs: usize,
 }
 
@@ -176,7 +179,12 @@ fn cover(p: &Program, c: &mut Coverage) {
             match plan.operand(p, id, k) {
                 Some(Operand::Pack(_)) => c.pack_operands += 1,
                 Some(Operand::Splat(_)) => c.splats += 1,
-                Some(Operand::Gather(..)) => c.gathers += 1,
+                Some(Operand::Gather(x, y)) => {
+                    c.gathers += 1;
+                    if plan.lane(x).is_some() && plan.lane(y).is_some() {
+                        c.shuffles += 1;
+                    }
+                }
                 None => {}
             }
         }
@@ -211,9 +219,62 @@ fn packed_kernels_agree_with_the_interpreter_on_2000_vector_programs() {
             && c.pack_operands > 20_000
             && c.splats > 5_000
             && c.gathers > 5_000
+            && c.shuffles > 800
             && c.store_pairs > 2_000,
         "the programs hardly exercised packing: {c:?}"
     );
+}
+
+/// `y = A x` for a row-major 4×4 `A` and a packed `x`: the products pair along the
+/// rows (neighbouring words of `A`), the row sums pair across rows, and the kernel
+/// still sums every row left to right, as the interpreter does.
+#[test]
+fn row_major_products_pair_along_rows_and_sum_in_order() {
+    let mut b = B::new(20, 0, 4);
+    let x: Vec<Value> = (16..20).map(|k| b.input(k)).collect();
+    let two = b.c(2.0);
+    let x2: Vec<Value> = x.iter().map(|&w| b.bin(BinaryOp::Mul, w, two)).collect();
+    b.name("x2", x2.clone());
+    let mut rows = Vec::new();
+    for i in 0..4 {
+        let mut acc: Option<Value> = None;
+        for (k, &xk) in x2.iter().enumerate() {
+            let a = b.input(i * 4 + k as u32);
+            let t = b.bin(BinaryOp::Mul, a, xk);
+            acc = Some(acc.map_or(t, |s| b.bin(BinaryOp::Add, s, t)));
+        }
+        rows.push(acc.expect("four products"));
+    }
+    for (i, &r) in rows.iter().enumerate() {
+        b.out(i as u32, r);
+    }
+    let p = b.finish();
+    let plan = slp::plan(&p);
+    let along = plan.packs().any(|(_, [a, b])| {
+        let loads = |v: Value| match p.insts[v.0 as usize] {
+            Inst::Binary {
+                op: BinaryOp::Mul,
+                lhs,
+                ..
+            } => match p.insts[lhs.0 as usize] {
+                Inst::Load { offset, .. } => Some(offset),
+                _ => None,
+            },
+            _ => None,
+        };
+        matches!((loads(a), loads(b)), (Some(i), Some(j)) if j == i + 1 && i < 16)
+    });
+    assert!(along, "no products paired along a row:\n{p}");
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for _ in 0..200 {
+        let cycles = vec![random_vec(&mut rng, 20)];
+        let k = Kernel::compile(&p).expect("compiles");
+        let (want, got) = (run(&p, None, &cycles, &[]), run(&p, Some(&k), &cycles, &[]));
+        assert!(
+            want.iter().zip(&got).all(|(a, b)| same_all(a, b)),
+            "{want:?} vs {got:?}"
+        );
+    }
 }
 
 #[test]

@@ -9,6 +9,7 @@
 //! registered as JIT symbols, so both backends run the same libm code and agree bit for
 //! bit.
 
+mod schedule;
 pub mod slp;
 pub mod translate;
 mod vector;

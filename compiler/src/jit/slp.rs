@@ -12,11 +12,15 @@
 //! on the same operands, with one rounding. Nothing is reassociated or fused, so the
 //! operation order of every value is the interpreter's.
 //!
-//! Pairs are grown top-down from *seeds* — pairs of stores to neighbouring words, and
-//! neighbouring words of each named value (`let`s, outputs, state) — and a seed's pairs
-//! are kept only when they save more floating-point work than the shuffles they need
-//! ([`Cost`]). Finally [`legalize`] undoes any pack that could not be emitted in
-//! instruction order.
+//! Pairs are grown top-down through operands from *seeds*: first the neighbouring
+//! words of each named value (`let`s, outputs, state) in program order, so a value's
+//! inputs are paired before its users look for them; then pairs of stores to
+//! neighbouring words. A seed group's pairs are kept only when they save at least as
+//! much floating-point work as the broadcasts, gathers and lane shuffles they need
+//! ([`Cost`]). Products of a row-major matrix with a paired vector are paired along
+//! the matrix rows rather than across (see `Builder::along_rows`). Finally
+//! [`super::schedule`] decides where each pack is emitted and undoes any that cannot
+//! be emitted in instruction order.
 
 use crate::ir::{BinaryOp, Buffer, Inst, Program, UnaryOp, Value};
 
@@ -61,6 +65,9 @@ pub struct Plan {
     lane: Vec<Option<Lane>>,
     /// For each instruction, its role if it is a store.
     stores: Vec<StoreRole>,
+    /// For each instruction, the packs to emit there, each after those it reads
+    /// (see [`super::schedule`]).
+    emit: Vec<Vec<PackId>>,
 }
 
 impl Plan {
@@ -87,16 +94,9 @@ impl Plan {
         self.stores.get(i).copied().unwrap_or(StoreRole::Scalar)
     }
 
-    /// The instruction index at which pack `id` is emitted: a load pair at its first
-    /// load (a state word may be stored after its load), anything else once both of
-    /// its lanes' operands exist, at its later lane.
-    pub fn emit_at(&self, p: &Program, id: PackId) -> Option<usize> {
-        let [a, b] = self.lanes(id)?;
-        let (a, b) = (a.0 as usize, b.0 as usize);
-        Some(match p.insts[a] {
-            Inst::Load { .. } => a.min(b),
-            _ => a.max(b),
-        })
+    /// The packs to emit at instruction `i`, in order.
+    pub fn emitted_at(&self, i: usize) -> &[PackId] {
+        self.emit.get(i).map_or(&[], Vec::as_slice)
     }
 
     /// How pack `id` receives operand number `k` of its instruction.
@@ -107,8 +107,34 @@ impl Plan {
         Some(self.pair_operand(xa, xb))
     }
 
+    /// How many pack ids there are (undone ones included).
+    pub(super) fn pack_count(&self) -> usize {
+        self.packs.len()
+    }
+
+    /// Records where each pack is emitted; `order` lists packs read before readers.
+    pub(super) fn set_positions(&mut self, at: Vec<Option<usize>>, order: &[PackId]) {
+        for list in &mut self.emit {
+            list.clear();
+        }
+        for &id in order {
+            if let Some(i) = at.get(id as usize).copied().flatten() {
+                if let Some(list) = self.emit.get_mut(i) {
+                    list.push(id);
+                }
+            }
+        }
+    }
+
+    /// Undoes every pack.
+    pub(super) fn undo_all(&mut self) {
+        for id in 0..self.packs.len() as PackId {
+            self.undo(id);
+        }
+    }
+
     /// Turns pack `id` back into two scalars.
-    fn undo(&mut self, id: PackId) {
+    pub(super) fn undo(&mut self, id: PackId) {
         if let Some(lanes) = self.packs.get_mut(id as usize).and_then(Option::take) {
             for v in lanes {
                 self.lane[v.0 as usize] = None;
@@ -157,26 +183,23 @@ const MAX_DEPTH: u32 = 48;
 /// stays linear in the program's size however many seed groups fail.
 const STEPS_PER_INST: usize = 32;
 
-/// Rounds of [`legalize`] before it gives up and undoes every pack.
-const LEGALIZE_ROUNDS: usize = 16;
-
 /// Decides the packs of `p` (see the module documentation).
 pub fn plan(p: &Program) -> Plan {
     let mut b = Builder::new(p);
-    for group in store_seeds(p) {
-        b.try_group(&group);
-    }
     for named in &p.named {
         let group: Vec<[Value; 2]> = named.values.chunks_exact(2).map(|w| [w[0], w[1]]).collect();
+        b.try_group(&group);
+    }
+    for group in store_seeds(p) {
         b.try_group(&group);
     }
     let mut plan = Plan {
         packs: b.packs,
         lane: b.lane,
         stores: vec![StoreRole::Scalar; p.insts.len()],
+        emit: vec![Vec::new(); p.insts.len()],
     };
-    legalize(p, &mut plan);
-    assign_stores(p, &mut plan);
+    super::schedule::schedule(p, &mut plan);
     plan
 }
 
@@ -220,6 +243,8 @@ struct Builder<'p> {
     lane: Vec<Option<Lane>>,
     /// Users of each value (instruction indices).
     users: Vec<Vec<u32>>,
+    /// The load of each input word (CSE leaves at most one per word).
+    input_at: std::collections::HashMap<u32, Value>,
     /// Scalars already broadcast by an accepted pack (a second splat is free: CSE).
     splatted: Vec<bool>,
     /// The packs and newly broadcast scalars of the group being tried.
@@ -244,11 +269,24 @@ impl<'p> Builder<'p> {
                 }
             }
         }
+        let input_at = p
+            .insts
+            .iter()
+            .enumerate()
+            .filter_map(|(i, inst)| match *inst {
+                Inst::Load {
+                    buf: Buffer::Input,
+                    offset,
+                } => Some((offset, Value(i as u32))),
+                _ => None,
+            })
+            .collect();
         Builder {
             p,
             packs: Vec::new(),
             lane: vec![None; n],
             users,
+            input_at,
             splatted: vec![false; n],
             trial: Vec::new(),
             trial_splats: Vec::new(),
@@ -263,7 +301,8 @@ impl<'p> Builder<'p> {
         self.p.insts.get(v.0 as usize)
     }
 
-    /// Tries every pair of a group; keeps them all if together they pay.
+    /// Tries every pair of a group; keeps them all if together they cost no more than
+    /// they save (a neutral group still gives its users packs to read).
     fn try_group(&mut self, group: &[[Value; 2]]) {
         if self.steps > self.max_steps {
             return;
@@ -277,7 +316,7 @@ impl<'p> Builder<'p> {
             self.build(a, b, 0);
         }
         self.gain -= self.extract_cost();
-        if self.gain > 0 {
+        if self.gain >= 0 {
             for &v in &self.trial_splats {
                 self.splatted[v.0 as usize] = true;
             }
@@ -293,13 +332,16 @@ impl<'p> Builder<'p> {
     }
 
     /// Lane 1 values of the trial with a user that is neither a pack nor a store: each
-    /// needs a shuffle to reach its scalar user.
+    /// needs a shuffle to reach its scalar user (an input word is simply reloaded).
     fn extract_cost(&self) -> i32 {
         let mut cost = 0;
         for &id in &self.trial {
             let Some([_, b]) = self.packs[id as usize] else {
                 continue;
             };
+            if self.input_offset(b).is_some() {
+                continue;
+            }
             let scalar_user = self.users[b.0 as usize].iter().any(|&u| {
                 self.lane[u as usize].is_none()
                     && !matches!(self.p.insts[u as usize], Inst::Store { .. })
@@ -342,6 +384,9 @@ impl<'p> Builder<'p> {
             (Inst::Binary { op, .. }, Inst::Binary { op: op2, .. })
                 if op == op2 && vector_binary(op) =>
             {
+                if op == BinaryOp::Mul && self.along_rows(a, b, depth) {
+                    return false;
+                }
                 Cost::ARITH
             }
             (Inst::Unary { op, .. }, Inst::Unary { op: op2, .. })
@@ -361,6 +406,95 @@ impl<'p> Builder<'p> {
             self.operand(xa, xb, depth);
         }
         true
+    }
+
+    /// Pairs two row-major matrix–vector products along their rows instead of across.
+    ///
+    /// `a = A[i,k]·x[k]` and `b = A[j,k]·x[k]` (rows `i`, `j` of a row-major `A`) could
+    /// only be a pack by gathering `A[i,k]` and `A[j,k]`, which are not neighbours.
+    /// But `A[i,k]` and `A[i,k±1]` are, and if `x[k]`, `x[k±1]` already form a pack,
+    /// then `(a, A[i,k±1]·x[k±1])` and the same for row `j` are packs whose operands
+    /// need no shuffle; the two rows' sums then take one shuffle per pair of products
+    /// to line up (the caller charges it), and each sum keeps its order. Returns
+    /// whether it paired `a` and `b` this way (and so `(a, b)` is not a pack).
+    fn along_rows(&mut self, a: Value, b: Value, depth: u32) -> bool {
+        let (Some(ia), Some(ib)) = (self.inst(a), self.inst(b)) else {
+            return false;
+        };
+        let (args_a, args_b): (Vec<Value>, Vec<Value>) = (ia.args().collect(), ib.args().collect());
+        for slot in 0..2 {
+            let (la, lb, x) = (args_a[slot], args_b[slot], args_a[1 - slot]);
+            if x != args_b[1 - slot] {
+                continue;
+            }
+            let (Some(oa), Some(ob)) = (self.input_offset(la), self.input_offset(lb)) else {
+                continue;
+            };
+            if oa.abs_diff(ob) == 1 {
+                return false;
+            }
+            let Some(lx) = self.lane[x.0 as usize] else {
+                continue;
+            };
+            let Some(lanes) = self.packs[lx.pack as usize] else {
+                continue;
+            };
+            // x's partner in its pack, and which way along the row it lies.
+            let (next, forward) = if lx.lane == 0 {
+                (lanes[1], true)
+            } else {
+                (lanes[0], false)
+            };
+            let step = |o: u32| {
+                if forward {
+                    o.checked_add(1)
+                } else {
+                    o.checked_sub(1)
+                }
+            };
+            let (Some(a2), Some(b2)) = (
+                step(oa).and_then(|o| self.product(o, next, slot)),
+                step(ob).and_then(|o| self.product(o, next, slot)),
+            ) else {
+                continue;
+            };
+            let free = |v: Value| self.lane[v.0 as usize].is_none();
+            if !(free(a2) && free(b2)) || a2 == b || b2 == a {
+                continue;
+            }
+            let (pa, pb) = if forward {
+                ((a, a2), (b, b2))
+            } else {
+                ((a2, a), (b2, b))
+            };
+            if self.build(pa.0, pa.1, depth + 1) && self.build(pb.0, pb.1, depth + 1) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The offset of `v` if it is an input word.
+    fn input_offset(&self, v: Value) -> Option<u32> {
+        match self.inst(v)? {
+            Inst::Load {
+                buf: Buffer::Input,
+                offset,
+            } => Some(*offset),
+            _ => None,
+        }
+    }
+
+    /// A multiplication of input word `offset` (operand `slot`) by `x`.
+    fn product(&self, offset: u32, x: Value, slot: usize) -> Option<Value> {
+        let load = *self.input_at.get(&offset)?;
+        self.users[load.0 as usize]
+            .iter()
+            .map(|&u| Value(u))
+            .find(|&u| {
+                matches!(self.inst(u), Some(Inst::Binary { op: BinaryOp::Mul, lhs, rhs })
+                if [*lhs, *rhs][slot] == load && [*lhs, *rhs][1 - slot] == x)
+            })
     }
 
     /// Packs an operand pair if possible, else charges for building it.
@@ -416,51 +550,15 @@ fn vector_unary(op: UnaryOp) -> bool {
     matches!(op, UnaryOp::Neg | UnaryOp::Abs | UnaryOp::Sqrt)
 }
 
-/// Undoes packs until every scalar use of a lane comes after the pack is emitted.
-///
-/// The translator walks the instructions in order and emits a pack at
-/// [`Plan::emit_at`]; a scalar that reads a lane (directly, or through a splat or
-/// gather of another pack) must therefore come later. Undoing a pack turns its lanes
-/// into scalars at their own positions, which can expose another violation, so this
-/// repeats until nothing changes, or undoes every pack after [`LEGALIZE_ROUNDS`].
-fn legalize(p: &Program, plan: &mut Plan) {
-    for _ in 0..LEGALIZE_ROUNDS {
-        let mut undo: Vec<PackId> = Vec::new();
-        for (i, inst) in p.insts.iter().enumerate() {
-            let v = Value(i as u32);
-            let (at, vector_args) = match plan.lane(v) {
-                Some(l) => match plan.emit_at(p, l.pack) {
-                    Some(at) => (at, Some(l.pack)),
-                    None => (i, None),
-                },
-                None => (i, None),
-            };
-            for (k, x) in inst.args().enumerate() {
-                if let Some(id) = vector_args {
-                    if matches!(plan.operand(p, id, k), Some(Operand::Pack(_))) {
-                        continue;
-                    }
-                }
-                if let Some(l) = plan.lane(x) {
-                    if plan.emit_at(p, l.pack).is_none_or(|e| e >= at) {
-                        undo.push(l.pack);
-                    }
-                }
-            }
-        }
-        if undo.is_empty() {
-            return;
-        }
-        for id in undo {
-            plan.undo(id);
-        }
-    }
-    for id in 0..plan.packs.len() as PackId {
-        plan.undo(id);
+impl Plan {
+    /// Pairs stores to words k, k+1 of a buffer whose values are one pack in lane
+    /// order; every other store is scalar.
+    pub(super) fn assign_stores(&mut self, p: &Program) {
+        self.stores.iter_mut().for_each(|r| *r = StoreRole::Scalar);
+        assign_stores(p, self);
     }
 }
 
-/// Pairs stores to words k, k+1 of a buffer whose values are one pack in lane order.
 fn assign_stores(p: &Program, plan: &mut Plan) {
     let mut by_word: std::collections::HashMap<(u8, u32), usize> = Default::default();
     for (i, inst) in p.insts.iter().enumerate() {

@@ -111,9 +111,9 @@ impl<'a, 'b> Translator<'a, 'b> {
         Ok(())
     }
 
-    /// Translates instruction `i`: nothing yet for a value that waits for its first use
-    /// or for a packed lane (its pack is emitted at [`Plan::emit_at`]), a store by its
-    /// role in the plan, anything else as a scalar.
+    /// Translates instruction `i`: nothing yet for a value that waits for its first use,
+    /// the packs the plan emits here in place of a packed lane, a store by its role in
+    /// the plan, anything else as a scalar.
     fn translate_at(
         &mut self,
         p: &Program,
@@ -123,9 +123,10 @@ impl<'a, 'b> Translator<'a, 'b> {
         if self.deferred[i].is_some() {
             return Ok(None);
         }
-        if let Some(l) = self.plan.lane(Value(i as u32)) {
-            if self.plan.emit_at(p, l.pack) == Some(i) {
-                self.translate_pack(p, l.pack)?;
+        if self.plan.lane(Value(i as u32)).is_some() {
+            for k in 0..self.plan.emitted_at(i).len() {
+                let id = self.plan.emitted_at(i)[k];
+                self.translate_pack(p, id)?;
             }
             return Ok(None);
         }
