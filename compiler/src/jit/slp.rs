@@ -193,6 +193,11 @@ pub fn plan(p: &Program) -> Plan {
     for group in store_seeds(p) {
         b.try_group(&group);
     }
+    for a in 0..p.insts.len() {
+        if let Some(pair) = b.row_neighbour(Value(a as u32)) {
+            b.try_group(&[pair]);
+        }
+    }
     let mut plan = Plan {
         packs: b.packs,
         lane: b.lane,
@@ -472,6 +477,33 @@ impl<'p> Builder<'p> {
             }
         }
         false
+    }
+
+    /// For a product `A[i,k]·x[k]` left unpaired with `x[k]` lane 0 of a pack, the pair
+    /// with `A[i,k+1]·x[k+1]`: a row of a matrix–vector product whose row has no
+    /// partner (an odd row count) still multiplies two words at a time. Its sum stays
+    /// scalar and in order; lane 1 of each product pack is moved out for it, which
+    /// costs what the shuffle moving `x[k+1]` out for a scalar product did.
+    fn row_neighbour(&self, a: Value) -> Option<[Value; 2]> {
+        if self.lane[a.0 as usize].is_some() {
+            return None;
+        }
+        let Inst::Binary {
+            op: BinaryOp::Mul,
+            lhs,
+            rhs,
+        } = *self.inst(a)?
+        else {
+            return None;
+        };
+        let args = [lhs, rhs];
+        (0..2).find_map(|slot| {
+            let offset = self.input_offset(args[slot])?;
+            let x = self.lane[args[1 - slot].0 as usize].filter(|l| l.lane == 0)?;
+            let next = self.packs[x.pack as usize]?[1];
+            let a2 = self.product(offset.checked_add(1)?, next, slot)?;
+            self.lane[a2.0 as usize].is_none().then_some([a, a2])
+        })
     }
 
     /// The offset of `v` if it is an input word.
