@@ -56,7 +56,8 @@ fn lazy(p: &Program, plan: &Plan, id: PackId) -> bool {
     })
 }
 
-/// The packs pack `id` reads lanes of (lazy input pairs excluded).
+/// The packs pack `id` reads lanes of (lazy input pairs excluded): at most two per
+/// operand.
 fn reads(p: &Program, plan: &Plan, id: PackId) -> Vec<PackId> {
     let Some([a, _]) = plan.lanes(id) else {
         return Vec::new();
@@ -67,7 +68,7 @@ fn reads(p: &Program, plan: &Plan, id: PackId) -> Vec<PackId> {
             .filter(|l| !is_input(p, v) && !lazy(p, plan, l.pack))
             .map(|l| l.pack)
     };
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(4);
     for k in 0..p.insts[a.0 as usize].args().count() {
         match plan.operand(p, id, k) {
             Some(Operand::Pack(q)) if !lazy(p, plan, q) => out.push(q),
@@ -111,29 +112,35 @@ fn positions(p: &Program, plan: &Plan) -> Result<Positions, PackId> {
             continue;
         }
         // Depth-first without recursion: a pack is placed after everything it reads.
-        let mut stack: Vec<(PackId, Vec<PackId>)> = vec![(root, reads(p, plan, root))];
+        // Each entry: a pack, what it reads, and how many of those are still to visit.
+        let mut stack: Vec<(PackId, Vec<PackId>, usize)> = Vec::new();
+        let r = reads(p, plan, root);
+        let k = r.len();
+        stack.push((root, r, k));
         mark[root as usize] = Mark::Open;
-        while let Some((id, pending)) = stack.last_mut() {
+        while let Some((id, read, pending)) = stack.last_mut() {
             let id = *id;
-            if let Some(q) = pending.pop() {
+            if *pending > 0 {
+                *pending -= 1;
+                let q = read[*pending];
                 match mark[q as usize] {
                     Mark::New => {
                         mark[q as usize] = Mark::Open;
                         let r = reads(p, plan, q);
-                        stack.push((q, r));
+                        let k = r.len();
+                        stack.push((q, r, k));
                     }
                     Mark::Open => return Err(id),
                     Mark::Done => {}
                 }
                 continue;
             }
-            stack.pop();
+            let (_, read, _) = stack.pop().expect("the stack is not empty");
             mark[id as usize] = Mark::Done;
             order.push(id);
             at[id as usize] = own_position(p, plan, id).map(|own| {
-                reads(p, plan, id)
-                    .into_iter()
-                    .filter_map(|q| at[q as usize])
+                read.iter()
+                    .filter_map(|&q| at[q as usize])
                     .fold(own, usize::max)
             });
         }

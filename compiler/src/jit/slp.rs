@@ -241,15 +241,59 @@ fn store_seeds(p: &Program) -> Vec<Vec<[Value; 2]>> {
     groups
 }
 
+/// The users of every value, as one flat list (a list per value would cost an
+/// allocation per instruction).
+struct Users {
+    /// `start[v]..start[v + 1]` indexes `list` for value `v`.
+    start: Vec<u32>,
+    list: Vec<u32>,
+}
+
+impl Users {
+    fn of(p: &Program) -> Users {
+        let n = p.insts.len();
+        let mut start = vec![0u32; n + 1];
+        for inst in &p.insts {
+            for a in inst.args() {
+                if let Some(c) = start.get_mut(a.0 as usize + 1) {
+                    *c += 1;
+                }
+            }
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut list = vec![0u32; start[n] as usize];
+        for (i, inst) in p.insts.iter().enumerate() {
+            for a in inst.args() {
+                if let Some(f) = fill.get_mut(a.0 as usize) {
+                    list[*f as usize] = i as u32;
+                    *f += 1;
+                }
+            }
+        }
+        Users { start, list }
+    }
+
+    fn of_value(&self, v: Value) -> &[u32] {
+        let i = v.0 as usize;
+        match (self.start.get(i), self.start.get(i + 1)) {
+            (Some(&a), Some(&b)) => &self.list[a as usize..b as usize],
+            _ => &[],
+        }
+    }
+}
+
 /// Grows packs from seeds and keeps or undoes each seed group as a whole.
 struct Builder<'p> {
     p: &'p Program,
     packs: Vec<Option<[Value; 2]>>,
     lane: Vec<Option<Lane>>,
     /// Users of each value (instruction indices).
-    users: Vec<Vec<u32>>,
+    users: Users,
     /// The load of each input word (CSE leaves at most one per word).
-    input_at: std::collections::HashMap<u32, Value>,
+    input_at: Vec<Option<Value>>,
     /// Scalars already broadcast by an accepted pack (a second splat is free: CSE).
     splatted: Vec<bool>,
     /// The packs and newly broadcast scalars of the group being tried.
@@ -266,26 +310,19 @@ struct Builder<'p> {
 impl<'p> Builder<'p> {
     fn new(p: &'p Program) -> Self {
         let n = p.insts.len();
-        let mut users = vec![Vec::new(); n];
+        let users = Users::of(p);
+        let mut input_at = vec![None; p.layout.input_len as usize];
         for (i, inst) in p.insts.iter().enumerate() {
-            for a in inst.args() {
-                if let Some(u) = users.get_mut(a.0 as usize) {
-                    u.push(i as u32);
+            if let Inst::Load {
+                buf: Buffer::Input,
+                offset,
+            } = *inst
+            {
+                if let Some(slot) = input_at.get_mut(offset as usize) {
+                    *slot = Some(Value(i as u32));
                 }
             }
         }
-        let input_at = p
-            .insts
-            .iter()
-            .enumerate()
-            .filter_map(|(i, inst)| match *inst {
-                Inst::Load {
-                    buf: Buffer::Input,
-                    offset,
-                } => Some((offset, Value(i as u32))),
-                _ => None,
-            })
-            .collect();
         Builder {
             p,
             packs: Vec::new(),
@@ -347,7 +384,7 @@ impl<'p> Builder<'p> {
             if self.input_offset(b).is_some() {
                 continue;
             }
-            let scalar_user = self.users[b.0 as usize].iter().any(|&u| {
+            let scalar_user = self.users.of_value(b).iter().any(|&u| {
                 self.lane[u as usize].is_none()
                     && !matches!(self.p.insts[u as usize], Inst::Store { .. })
             });
@@ -519,8 +556,9 @@ impl<'p> Builder<'p> {
 
     /// A multiplication of input word `offset` (operand `slot`) by `x`.
     fn product(&self, offset: u32, x: Value, slot: usize) -> Option<Value> {
-        let load = *self.input_at.get(&offset)?;
-        self.users[load.0 as usize]
+        let load = self.input_at.get(offset as usize).copied().flatten()?;
+        self.users
+            .of_value(load)
             .iter()
             .map(|&u| Value(u))
             .find(|&u| {
@@ -592,27 +630,43 @@ impl Plan {
 }
 
 fn assign_stores(p: &Program, plan: &mut Plan) {
-    let mut by_word: std::collections::HashMap<(u8, u32), usize> = Default::default();
+    // The store of each state and output word; a word stored twice keeps scalar
+    // stores (their order matters).
+    const TWICE: usize = usize::MAX;
+    let mut state: Vec<Option<usize>> = vec![None; p.layout.state_len as usize];
+    let mut output: Vec<Option<usize>> = vec![None; p.layout.output_len as usize];
     for (i, inst) in p.insts.iter().enumerate() {
         if let Inst::Store { buf, offset, .. } = *inst {
-            // A word stored twice keeps scalar stores: their order matters.
-            if by_word.insert((buf as u8, offset), i).is_some() {
-                by_word.insert((buf as u8, offset), usize::MAX);
+            let words = match buf {
+                Buffer::State => &mut state,
+                Buffer::Output => &mut output,
+                Buffer::Input => continue,
+            };
+            if let Some(slot) = words.get_mut(offset as usize) {
+                *slot = Some(if slot.is_some() { TWICE } else { i });
             }
         }
     }
+    let store_of = |buf: Buffer, offset: u32| -> Option<usize> {
+        let w = match buf {
+            Buffer::State => &state,
+            Buffer::Output => &output,
+            Buffer::Input => return None,
+        };
+        w.get(offset as usize)
+            .copied()
+            .flatten()
+            .filter(|&i| i != TWICE)
+    };
     for (i, inst) in p.insts.iter().enumerate() {
         let Inst::Store { buf, offset, value } = *inst else {
             continue;
         };
         let Some(l) = plan.lane(value) else { continue };
-        if l.lane != 0 || by_word.get(&(buf as u8, offset)) != Some(&i) {
+        if l.lane != 0 || store_of(buf, offset) != Some(i) {
             continue;
         }
-        let Some(&j) = offset
-            .checked_add(1)
-            .and_then(|o| by_word.get(&(buf as u8, o)))
-        else {
+        let Some(j) = offset.checked_add(1).and_then(|o| store_of(buf, o)) else {
             continue;
         };
         let partner = match p.insts.get(j) {
