@@ -5,7 +5,11 @@
 //! `cargo bench -p servolaw-compiler --bench kernels` — laws: the reformulated
 //! operational-space law at 6 and 7 joints, computed torque at 7, PID at 6. After the
 //! criterion output it prints a table of the medians of this run and the ratios
-//! JIT / nalgebra and interpreter / JIT.
+//! JIT / nalgebra and interpreter / JIT, then a second JIT / nalgebra comparison timed
+//! in alternating batches: criterion measures the JIT and the nalgebra law seconds
+//! apart, and on a loaded machine the load can change in between; alternating
+//! 1000-call batches of the two, 1500 times, lets both see the same load (the ratio is
+//! the median of the per-round ratios).
 
 mod common;
 
@@ -15,7 +19,7 @@ use servolaw_compiler::ir::Program;
 use servolaw_compiler::{Interpreter, Kernel};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
-use std::time::SystemTime;
+use std::time::{Instant, SystemTime};
 
 /// The benchmark groups, in the order they run.
 const GROUPS: [&str; 4] = [
@@ -25,13 +29,15 @@ const GROUPS: [&str; 4] = [
     "pid_6",
 ];
 
-/// Times the JIT kernel, the nalgebra version and the interpreter on the same inputs.
+/// Times the JIT kernel, the nalgebra version and the interpreter on the same inputs;
+/// in `cargo bench` runs of this group also the alternating comparison.
 fn run_group<R>(
     c: &mut Criterion,
-    name: &str,
+    name: &'static str,
     p: &Program,
     sets: &[Vec<f64>],
     mut hand: impl FnMut(usize) -> R,
+    ab: &mut Vec<Alternating>,
 ) {
     let kernel = Kernel::compile(p).expect("kernel");
     let mut interp = Interpreter::new(p).expect("interpreter");
@@ -39,16 +45,25 @@ fn run_group<R>(
     let mut out = vec![0.0; p.layout.output_len as usize];
     // The input sets back to back in one buffer, as the hand-written laws hold theirs
     // (one `Vec` of structs): a `Vec` per set would cost the kernels alone a pointer
-    // chase per call.
-    let len = p.layout.input_len as usize;
+    // chase per call. Each call finds its set as the hand-written laws find theirs,
+    // from a black-boxed index into one buffer. (A black-boxed slice can go through
+    // the stack as one 16-byte store read back as two 8-byte loads, which the core
+    // cannot forward; that stall would be charged to the kernel alone.)
     let flat = sets.concat();
-    let set = |i: usize| &flat[i * len..(i + 1) * len];
+    let len = p.layout.input_len as usize;
+    let set = {
+        let flat = flat.as_slice();
+        move |i: usize| {
+            let i = black_box(i);
+            &flat[i * len..(i + 1) * len]
+        }
+    };
     let mut g = c.benchmark_group(name);
     let mut i = 0;
     g.bench_function(BenchmarkId::new("jit", ""), |b| {
         b.iter(|| {
             i = (i + 1) % SETS;
-            kernel.eval(black_box(set(i)), &mut state, &mut out).ok();
+            kernel.eval(set(i), &mut state, &mut out).ok();
             black_box(&out);
         })
     });
@@ -61,32 +76,128 @@ fn run_group<R>(
     g.bench_function(BenchmarkId::new("interp", ""), |b| {
         b.iter(|| {
             i = (i + 1) % SETS;
-            interp.eval(black_box(set(i)), &mut state, &mut out).ok();
+            interp.eval(set(i), &mut state, &mut out).ok();
             black_box(&out);
         })
     });
     g.finish();
+    if selected(name) {
+        let mut jit = |i: usize| {
+            kernel.eval(set(i), &mut state, &mut out).ok();
+            black_box(&out);
+        };
+        let mut hand = |i: usize| {
+            black_box(hand(i));
+        };
+        ab.push(alternate(name, &mut jit, &mut hand));
+    }
 }
 
-fn benches(c: &mut Criterion) {
+/// A kernel and its hand-written law timed in alternating batches.
+struct Alternating {
+    group: &'static str,
+    /// Medians over the rounds of the mean time per call (ns).
+    jit_ns: f64,
+    hand_ns: f64,
+    /// Median of the per-round ratios jit / hand.
+    ratio: f64,
+}
+
+const ROUNDS: usize = 1500;
+const BATCH: usize = 1000;
+
+fn alternate(
+    group: &'static str,
+    jit: &mut impl FnMut(usize),
+    hand: &mut impl FnMut(usize),
+) -> Alternating {
+    let mut i = 0;
+    let (mut j, mut h, mut r) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..ROUNDS {
+        let (a, b) = (batch(jit, &mut i), batch(hand, &mut i));
+        j.push(a);
+        h.push(b);
+        r.push(a / b);
+    }
+    Alternating {
+        group,
+        jit_ns: median(&mut j),
+        hand_ns: median(&mut h),
+        ratio: median(&mut r),
+    }
+}
+
+/// The mean time (ns) of `BATCH` calls of `f` on successive input sets (generic, so
+/// `f` is inlined into the loop just as criterion's routines are).
+fn batch(f: &mut impl FnMut(usize), i: &mut usize) -> f64 {
+    let t = Instant::now();
+    for _ in 0..BATCH {
+        *i = (*i + 1) % SETS;
+        f(*i);
+    }
+    t.elapsed().as_secs_f64() * 1e9 / BATCH as f64
+}
+
+fn median(xs: &mut [f64]) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
+
+/// Whether this is a `cargo bench` run (not `cargo test`) whose filters, if any,
+/// match `group` (a filter is taken as a substring; criterion's are regexes).
+fn selected(group: &str) -> bool {
+    /// Criterion options followed by a value, which is not a filter.
+    const WITH_VALUE: [&str; 13] = [
+        "--warm-up-time",
+        "--measurement-time",
+        "--sample-size",
+        "--save-baseline",
+        "--baseline",
+        "--baseline-lenient",
+        "--load-baseline",
+        "--noise-threshold",
+        "--confidence-level",
+        "--significance-level",
+        "--nresamples",
+        "--profile-time",
+        "--color",
+    ];
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut filters = Vec::new();
+    let mut skip = false;
+    for a in &args {
+        if std::mem::take(&mut skip) {
+            continue;
+        }
+        if a.starts_with('-') {
+            skip = WITH_VALUE.contains(&a.as_str());
+        } else {
+            filters.push(a.as_str());
+        }
+    }
+    args.iter().any(|a| a == "--bench")
+        && (filters.is_empty() || filters.iter().any(|f| group.contains(f)))
+}
+
+fn benches(c: &mut Criterion) -> Vec<Alternating> {
+    let mut ab = Vec::new();
     let p = program("operational_space", 6);
     let sets = inputs(&p.layout, 6);
-    run_group(c, GROUPS[0], &p, &sets, opspace_hand::<6>(&p, &sets));
+    let hand = opspace_hand::<6>(&p, &sets);
+    run_group(c, GROUPS[0], &p, &sets, hand, &mut ab);
     let p = program("operational_space", 7);
     let sets = inputs(&p.layout, 7);
-    run_group(c, GROUPS[1], &p, &sets, opspace_hand::<7>(&p, &sets));
+    let hand = opspace_hand::<7>(&p, &sets);
+    run_group(c, GROUPS[1], &p, &sets, hand, &mut ab);
     let p = program("computed_torque", 7);
     let sets = inputs(&p.layout, 70);
-    run_group(
-        c,
-        GROUPS[2],
-        &p,
-        &sets,
-        computed_torque_hand::<7>(&p, &sets),
-    );
+    let hand = computed_torque_hand::<7>(&p, &sets);
+    run_group(c, GROUPS[2], &p, &sets, hand, &mut ab);
     let p = program("pid", 6);
     let sets = inputs(&p.layout, 60);
-    run_group(c, GROUPS[3], &p, &sets, pid_hand::<6>(&p, &sets));
+    let hand = pid_hand::<6>(&p, &sets);
+    run_group(c, GROUPS[3], &p, &sets, hand, &mut ab);
+    ab
 }
 
 /// Where criterion keeps its estimates (its own rule: `$CRITERION_HOME`, else
@@ -111,8 +222,9 @@ fn median_ns(home: &Path, group: &str, function: &str, since: SystemTime) -> Opt
     fresh.then_some(median)
 }
 
-/// The medians of this run and their ratios, one law per line.
-fn print_ratios(since: SystemTime) {
+/// The medians of this run and their ratios, one law per line, then the alternating
+/// comparison.
+fn print_ratios(since: SystemTime, ab: &[Alternating]) {
     let home = criterion_home();
     let fmt = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.1}"));
     let ratio = |a: Option<f64>, b: Option<f64>| match (a, b) {
@@ -139,6 +251,20 @@ fn print_ratios(since: SystemTime) {
             ratio(interp, jit)
         );
     }
+    if ab.is_empty() {
+        return;
+    }
+    println!("\nalternating batches, same load for both (medians over {ROUNDS} rounds, ns)");
+    println!(
+        "{:<22} {:>9} {:>9} {:>12}",
+        "law", "jit", "nalgebra", "jit/nalgebra"
+    );
+    for a in ab {
+        println!(
+            "{:<22} {:>9.1} {:>9.1} {:>11.2}×",
+            a.group, a.jit_ns, a.hand_ns, a.ratio
+        );
+    }
 }
 
 fn main() {
@@ -146,7 +272,7 @@ fn main() {
     let mut c = Criterion::default()
         .output_directory(&criterion_home())
         .configure_from_args();
-    benches(&mut c);
+    let ab = benches(&mut c);
     c.final_summary();
-    print_ratios(start);
+    print_ratios(start, &ab);
 }
