@@ -107,7 +107,7 @@ fn build(module: &mut JITModule, ctx: &mut Context, p: &Program) -> Result<FuncI
     ctx.func.name = UserFuncName::user(0, id.as_u32());
     let mut fctx = FunctionBuilderContext::new();
     let builder = FunctionBuilder::new(&mut ctx.func, &mut fctx);
-    Translator::new(builder, module, p).translate_program(p)?;
+    Translator::new(builder, module, p, translate::Style::FAST_KERNEL).translate_program(p)?;
     Ok(id)
 }
 

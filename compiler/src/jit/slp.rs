@@ -71,6 +71,18 @@ pub struct Plan {
 }
 
 impl Plan {
+    /// The plan without packs: every instruction stays scalar. For kernels that must
+    /// exist soon rather than run fast, where planning would cost more compile time
+    /// than the pairs save.
+    pub fn scalar() -> Plan {
+        Plan {
+            packs: Vec::new(),
+            lane: Vec::new(),
+            stores: Vec::new(),
+            emit: Vec::new(),
+        }
+    }
+
     /// The lane `v` occupies, if it is packed.
     pub fn lane(&self, v: Value) -> Option<Lane> {
         self.lane.get(v.0 as usize).copied().flatten()

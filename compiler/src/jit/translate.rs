@@ -49,6 +49,34 @@ pub struct Translator<'a, 'b> {
     pub(super) vectors: Vec<Option<ClifValue>>,
     /// Vectors built from two values (splats, gathers, constants), by value pair.
     pub(super) gathered: HashMap<(Value, Value), ClifValue>,
+    /// With [`Style::one_load_per_word`], the value loaded from each input word.
+    input_words: Option<Vec<Option<ClifValue>>>,
+}
+
+/// How a program is translated: the choices that trade compile time against kernel
+/// speed. Both settings give the same results bit for bit, since they change only
+/// which instructions carry the same IEEE operations and where words are loaded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Style {
+    /// Run the [`slp`](super::slp) plan and emit its pairs as `f64x2` instructions.
+    pub pairs: bool,
+    /// Load each input word once and reuse the value, instead of loading it again at
+    /// every use as the IR's schedule asks. Fewer CLIF instructions to compile, at the
+    /// price of longer live ranges.
+    pub one_load_per_word: bool,
+}
+
+impl Style {
+    /// The fastest kernels: pairs, and loads where the schedule placed them.
+    pub const FAST_KERNEL: Style = Style {
+        pairs: true,
+        one_load_per_word: false,
+    };
+    /// The fastest compile: no pairing, one load per input word.
+    pub const FAST_COMPILE: Style = Style {
+        pairs: false,
+        one_load_per_word: true,
+    };
 }
 
 /// A value emitted at its first use rather than at its IR position.
@@ -62,7 +90,12 @@ pub(super) enum Deferred {
 
 impl<'a, 'b> Translator<'a, 'b> {
     /// Starts the single block and binds the three buffer pointers.
-    pub fn new(mut builder: FunctionBuilder<'a>, module: &'b mut JITModule, p: &Program) -> Self {
+    pub fn new(
+        mut builder: FunctionBuilder<'a>,
+        module: &'b mut JITModule,
+        p: &Program,
+        style: Style,
+    ) -> Self {
         let block = builder.create_block();
         // The entry block receives the function's parameters as block parameters.
         builder.append_block_params_for_function_params(block);
@@ -91,9 +124,16 @@ impl<'a, 'b> Translator<'a, 'b> {
             state: params[1],
             outputs: params[2],
             calls: HashMap::new(),
-            plan: super::slp::plan(p),
+            plan: if style.pairs {
+                super::slp::plan(p)
+            } else {
+                Plan::scalar()
+            },
             vectors: Vec::new(),
             gathered: HashMap::new(),
+            input_words: style
+                .one_load_per_word
+                .then(|| vec![None; p.layout.input_len as usize]),
         }
     }
 
@@ -151,7 +191,7 @@ impl<'a, 'b> Translator<'a, 'b> {
         let x = match (self.deferred.get(i).copied().flatten(), self.plan.lane(v)) {
             (Some(Deferred::Const(c)), _) => self.builder.ins().f64const(c),
             // Even for a packed word: a second load is cheaper than a lane shuffle.
-            (Some(Deferred::Input(offset)), _) => self.translate_load(Buffer::Input, offset)?,
+            (Some(Deferred::Input(offset)), _) => self.input_word(offset)?,
             (_, Some(l)) => self.extract(l)?,
             (_, None) => return Err(format!("operand {v:?} has no value")),
         };
@@ -160,6 +200,27 @@ impl<'a, 'b> Translator<'a, 'b> {
             .get_mut(i)
             .ok_or_else(|| format!("operand {v:?} is used before it is defined"))?;
         *slot = Some(x);
+        Ok(x)
+    }
+
+    /// The value of input word `offset`: a fresh load, or with
+    /// [`Style::one_load_per_word`] the first load of that word.
+    fn input_word(&mut self, offset: u32) -> Result<ClifValue, String> {
+        let seen = self
+            .input_words
+            .as_ref()
+            .and_then(|w| w.get(offset as usize).copied().flatten());
+        if let Some(x) = seen {
+            return Ok(x);
+        }
+        let x = self.translate_load(Buffer::Input, offset)?;
+        if let Some(slot) = self
+            .input_words
+            .as_mut()
+            .and_then(|w| w.get_mut(offset as usize))
+        {
+            *slot = Some(x);
+        }
         Ok(x)
     }
 
