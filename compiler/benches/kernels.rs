@@ -3,13 +3,18 @@
 //! medians of one run, not absolute times across runs).
 //!
 //! `cargo bench -p servolaw-compiler --bench kernels` — laws: the reformulated
-//! operational-space law at 6 and 7 joints, computed torque at 7, PID at 6. After the
+//! operational-space law at 6 and 7 joints, computed torque at 7, PID at 6, a copy of
+//! 6 words. After the
 //! criterion output it prints a table of the medians of this run and the ratios
 //! JIT / nalgebra and interpreter / JIT, then a second JIT / nalgebra comparison timed
 //! in alternating batches: criterion measures the JIT and the nalgebra law seconds
 //! apart, and on a loaded machine the load can change in between; alternating
 //! 1000-call batches of the two, 1500 times, lets both see the same load (the ratio is
-//! the median of the per-round ratios).
+//! the median of the per-round ratios). That table has a second ratio, against the
+//! hand-written law called through `&mut dyn FnMut`, as a runtime that swaps laws calls
+//! any law: inlined into the timing loop, the hand-written law pays no call at all,
+//! which a kernel cannot avoid. The last group, `copy_6`, is a law without arithmetic
+//! (`torque_passthrough`): it shows that fixed cost of a call on its own.
 
 mod common;
 
@@ -19,14 +24,15 @@ use servolaw_compiler::ir::Program;
 use servolaw_compiler::{Interpreter, Kernel};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
-use std::time::{Instant, SystemTime};
+use std::time::{Duration, Instant, SystemTime};
 
 /// The benchmark groups, in the order they run.
-const GROUPS: [&str; 4] = [
+const GROUPS: [&str; 5] = [
     "operational_space_6",
     "operational_space_7",
     "computed_torque_7",
     "pid_6",
+    "copy_6",
 ];
 
 /// Times the JIT kernel, the nalgebra version and the interpreter on the same inputs;
@@ -46,38 +52,36 @@ fn run_group<R>(
     // The input sets back to back in one buffer, as the hand-written laws hold theirs
     // (one `Vec` of structs): a `Vec` per set would cost the kernels alone a pointer
     // chase per call. Each call finds its set as the hand-written laws find theirs,
-    // from a black-boxed index into one buffer. (A black-boxed slice can go through
-    // the stack as one 16-byte store read back as two 8-byte loads, which the core
-    // cannot forward; that stall would be charged to the kernel alone.)
+    // by one bounds-checked index (black-boxed) into a table, here of slices, so the
+    // kernel pays no slice arithmetic the hand-written law does not. (A black-boxed
+    // slice can go through the stack as one 16-byte store read back as two 8-byte
+    // loads, which the core cannot forward; that stall would be charged to the kernel
+    // alone.)
     let flat = sets.concat();
     let len = p.layout.input_len as usize;
+    let views: Vec<&[f64]> = flat.chunks_exact(len.max(1)).collect();
     let set = {
-        let flat = flat.as_slice();
-        move |i: usize| {
-            let i = black_box(i);
-            &flat[i * len..(i + 1) * len]
-        }
+        let views = views.as_slice();
+        move |i: usize| views[black_box(i)]
     };
     let mut g = c.benchmark_group(name);
-    let mut i = 0;
     g.bench_function(BenchmarkId::new("jit", ""), |b| {
-        b.iter(|| {
-            i = (i + 1) % SETS;
-            kernel.eval(set(i), &mut state, &mut out).ok();
-            black_box(&out);
+        b.iter_custom(|iters| {
+            timed(iters, |i| {
+                kernel.eval(set(i), &mut state, &mut out).ok();
+                black_box(&out);
+            })
         })
     });
     g.bench_function(BenchmarkId::new("nalgebra", ""), |b| {
-        b.iter(|| {
-            i = (i + 1) % SETS;
-            black_box(hand(i));
-        })
+        b.iter_custom(|iters| timed(iters, |i| drop(black_box(hand(i)))))
     });
     g.bench_function(BenchmarkId::new("interp", ""), |b| {
-        b.iter(|| {
-            i = (i + 1) % SETS;
-            interp.eval(set(i), &mut state, &mut out).ok();
-            black_box(&out);
+        b.iter_custom(|iters| {
+            timed(iters, |i| {
+                interp.eval(set(i), &mut state, &mut out).ok();
+                black_box(&out);
+            })
         })
     });
     g.finish();
@@ -86,10 +90,19 @@ fn run_group<R>(
             kernel.eval(set(i), &mut state, &mut out).ok();
             black_box(&out);
         };
-        let mut hand = |i: usize| {
+        let mut inline = |i: usize| {
             black_box(hand(i));
         };
-        ab.push(alternate(name, &mut jit, &mut hand));
+        ab.push(alternate(name, &mut jit, &mut inline));
+        // The same law behind a call the compiler cannot see through, as a runtime
+        // that swaps laws calls any of them: what remains is the code, not the call.
+        let mut called = |i: usize| {
+            black_box(hand(i));
+        };
+        let called: &mut dyn FnMut(usize) = black_box(&mut called);
+        let mut called = |i: usize| called(i);
+        let last = ab.len() - 1;
+        ab[last].called = Some(alternate(name, &mut jit, &mut called).ratio);
     }
 }
 
@@ -101,6 +114,8 @@ struct Alternating {
     hand_ns: f64,
     /// Median of the per-round ratios jit / hand.
     ratio: f64,
+    /// The same with the hand-written law called through `&mut dyn FnMut`.
+    called: Option<f64>,
 }
 
 const ROUNDS: usize = 1500;
@@ -111,10 +126,9 @@ fn alternate(
     jit: &mut impl FnMut(usize),
     hand: &mut impl FnMut(usize),
 ) -> Alternating {
-    let mut i = 0;
     let (mut j, mut h, mut r) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..ROUNDS {
-        let (a, b) = (batch(jit, &mut i), batch(hand, &mut i));
+        let (a, b) = (batch(jit), batch(hand));
         j.push(a);
         h.push(b);
         r.push(a / b);
@@ -124,18 +138,31 @@ fn alternate(
         jit_ns: median(&mut j),
         hand_ns: median(&mut h),
         ratio: median(&mut r),
+        called: None,
     }
 }
 
-/// The mean time (ns) of `BATCH` calls of `f` on successive input sets (generic, so
-/// `f` is inlined into the loop just as criterion's routines are).
-fn batch(f: &mut impl FnMut(usize), i: &mut usize) -> f64 {
+/// The mean time (ns) of `BATCH` calls of `f` on successive input sets.
+fn batch(f: &mut impl FnMut(usize)) -> f64 {
+    timed(BATCH as u64, f).as_secs_f64() * 1e9 / BATCH as f64
+}
+
+/// The time of `iters` calls of `f` on successive input sets, for every contestant
+/// alike. The set index is a local of this loop, so it stays in a register across
+/// the call into generated code. Kept in the closure's environment (as with
+/// `b.iter(|| { i = (i + 1) % SETS; … })`), it must go through memory around every
+/// call LLVM cannot see into: a store and a reload each iteration, a loop-carried
+/// store-forwarding chain (~5 cycles) that only the kernels paid, the hand-written
+/// laws being inlined whole.
+#[inline(always)]
+fn timed(iters: u64, mut f: impl FnMut(usize)) -> Duration {
+    let mut i = 0;
     let t = Instant::now();
-    for _ in 0..BATCH {
-        *i = (*i + 1) % SETS;
-        f(*i);
+    for _ in 0..iters {
+        i = (i + 1) % SETS;
+        f(i);
     }
-    t.elapsed().as_secs_f64() * 1e9 / BATCH as f64
+    t.elapsed()
 }
 
 fn median(xs: &mut [f64]) -> f64 {
@@ -197,6 +224,11 @@ fn benches(c: &mut Criterion) -> Vec<Alternating> {
     let sets = inputs(&p.layout, 60);
     let hand = pid_hand::<6>(&p, &sets);
     run_group(c, GROUPS[3], &p, &sets, hand, &mut ab);
+    // No arithmetic: what a call into generated code costs beside an inlined copy.
+    let p = program("torque_passthrough", 6);
+    let sets = inputs(&p.layout, 66);
+    let hand = copy_hand::<6>(&p, &sets);
+    run_group(c, GROUPS[4], &p, &sets, hand, &mut ab);
     ab
 }
 
@@ -256,13 +288,14 @@ fn print_ratios(since: SystemTime, ab: &[Alternating]) {
     }
     println!("\nalternating batches, same load for both (medians over {ROUNDS} rounds, ns)");
     println!(
-        "{:<22} {:>9} {:>9} {:>12}",
-        "law", "jit", "nalgebra", "jit/nalgebra"
+        "{:<22} {:>9} {:>9} {:>12} {:>20}",
+        "law", "jit", "nalgebra", "jit/nalgebra", "jit/nalgebra called"
     );
     for a in ab {
+        let called = a.called.map_or("-".to_string(), |r| format!("{r:.2}×"));
         println!(
-            "{:<22} {:>9.1} {:>9.1} {:>11.2}×",
-            a.group, a.jit_ns, a.hand_ns, a.ratio
+            "{:<22} {:>9.1} {:>9.1} {:>11.2}× {:>20}",
+            a.group, a.jit_ns, a.hand_ns, a.ratio, called
         );
     }
 }

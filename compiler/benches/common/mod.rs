@@ -189,3 +189,13 @@ pub fn pid_hand<const N: usize>(
         kp.component_mul(&e) + kv.component_mul(&(zd_dot - z_dot)) + ki.component_mul(s) + zd_ddot
     }
 }
+
+/// `torque_passthrough` by hand: the output is the input, so all that is timed is
+/// fetching and returning six words, the fixed cost of a law.
+pub fn copy_hand<const N: usize>(
+    p: &Program,
+    sets: &[Vec<f64>],
+) -> impl FnMut(usize) -> SVector<f64, N> {
+    let hand: Vec<SVector<f64, N>> = sets.iter().map(|w| vecn::<N>(&p.layout, w, "fd")).collect();
+    move |i| *black_box(&hand[i])
+}
