@@ -12,6 +12,7 @@ use servolaw_lang::checked::CheckedLaw;
 use servolaw_lang::diagnostic::Diagnostic;
 use servolaw_lang::span::{FileId, SourceMap};
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 pub use servolaw_lang::Options;
 
@@ -32,12 +33,14 @@ pub struct Compiled {
 }
 
 /// A law's sources: the law file (id 0) and the library files after it, parsed once
-/// when the sources are made so that compiling again does not parse them again.
+/// when the sources are made so that compiling again does not parse them again; and
+/// [`Sources::with_law`] shares that parse with sources for another law text.
+#[derive(Clone)]
 pub struct Sources {
     pub map: SourceMap,
     pub law: FileId,
     pub library: Vec<FileId>,
-    parsed: servolaw_lang::Library,
+    parsed: Arc<servolaw_lang::Library>,
 }
 
 impl Sources {
@@ -46,12 +49,26 @@ impl Sources {
         let mut map = SourceMap::new();
         let law = map.add(name, text);
         let library: Vec<FileId> = library.iter().map(|(n, t)| map.add(*n, *t)).collect();
-        let parsed = servolaw_lang::Library::parse(&map, &library);
+        let parsed = Arc::new(servolaw_lang::Library::parse(&map, &library));
         Sources {
             map,
             law,
             library,
             parsed,
+        }
+    }
+
+    /// The same library beside another law text `text` named `name`. The library's
+    /// parse is shared, not redone: parsing the standard library costs about as much as
+    /// checking a large law, and a hot swap compiles with the same library every time.
+    pub fn with_law(&self, name: &str, text: &str) -> Sources {
+        let mut map = self.map.clone();
+        map.replace(self.law, name, text);
+        Sources {
+            map,
+            law: self.law,
+            library: self.library.clone(),
+            parsed: Arc::clone(&self.parsed),
         }
     }
 }
@@ -138,4 +155,45 @@ fn interface_words(law: &CheckedLaw) -> InterfaceWords {
     }
     w.planning_to_execution += 1;
     w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PD: &str = "law pd { space joint; rate 1 kHz; in zd : vec[n]; gain Kp : diag[n];
+        feedback z : vec[n]; out tau_act : vec[n]; tau_act = Kp * (zd - z); }";
+    const CLAMPED: &str = "law c { space joint; rate 1 kHz; in zd : vec[n]; feedback z : vec[n];
+        out tau_act : vec[n]; tau_act = lmt(zd - z, 2); }";
+
+    fn options() -> Options {
+        let mut o = Options::default();
+        o.sizes.insert("n".into(), 3);
+        o
+    }
+
+    /// A law compiled from shared sources is the law compiled from fresh ones: same
+    /// program, and an error in it points into the new text.
+    #[test]
+    fn with_law_compiles_as_new_sources_do() {
+        let base = Sources::new("pd", PD, servolaw_stdlib::SOURCES);
+        let shared = base.with_law("c", CLAMPED);
+        let fresh = Sources::new("c", CLAMPED, servolaw_stdlib::SOURCES);
+        let a = compile(&shared, &options()).expect("compiles");
+        let b = compile(&fresh, &options()).expect("compiles");
+        assert_eq!(format!("{:?}", a.program), format!("{:?}", b.program));
+        assert_eq!(shared.map.files()[0].text, CLAMPED);
+        let broken = base.with_law(
+            "broken",
+            "law b { space joint; rate 1 kHz; out y : vec[n]; y = q; }",
+        );
+        let diags = compile(&broken, &options()).expect_err("an unknown name");
+        let text = &broken.map.files()[0].text;
+        let named: Vec<&str> = diags
+            .iter()
+            .filter(|d| d.is_error() && d.primary.span.file == broken.law)
+            .map(|d| &text[d.primary.span.start as usize..d.primary.span.end as usize])
+            .collect();
+        assert!(named.contains(&"q"), "errors point at {named:?}");
+    }
 }

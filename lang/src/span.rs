@@ -52,6 +52,19 @@ pub struct SourceFile {
     line_starts: Vec<u32>,
 }
 
+impl SourceFile {
+    fn new(name: String, text: String) -> SourceFile {
+        let line_starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i as u32 + 1))
+            .collect();
+        SourceFile {
+            name,
+            text,
+            line_starts,
+        }
+    }
+}
+
 impl SourceMap {
     pub fn new() -> SourceMap {
         SourceMap::default()
@@ -59,16 +72,25 @@ impl SourceMap {
 
     /// Adds a file and returns its id; ids are handed out in order from 0.
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
-        let text: String = text.into();
-        let line_starts = std::iter::once(0)
-            .chain(text.match_indices('\n').map(|(i, _)| i as u32 + 1))
-            .collect();
-        self.files.push(SourceFile {
-            name: name.into(),
-            text,
-            line_starts,
-        });
+        self.files.push(SourceFile::new(name.into(), text.into()));
         FileId((self.files.len() - 1) as u32)
+    }
+
+    /// Gives file `id` a new name and text (a new version of a law beside an unchanged
+    /// library). False if there is no such file.
+    pub fn replace(
+        &mut self,
+        id: FileId,
+        name: impl Into<String>,
+        text: impl Into<String>,
+    ) -> bool {
+        match self.files.get_mut(id.0 as usize) {
+            Some(f) => {
+                *f = SourceFile::new(name.into(), text.into());
+                true
+            }
+            None => false,
+        }
     }
 
     pub fn file(&self, id: FileId) -> &SourceFile {
