@@ -5,11 +5,16 @@
 //! [`Layout`]. [`Kernel::eval`] checks the buffer lengths against the layout and then
 //! calls the native code; the generated code touches only the words the layout
 //! assigns, so a length check is all the safety a call needs.
+//!
+//! A kernel is compiled at a [`Tier`] (see [`crate::jit`]): [`Kernel::compile`] and
+//! [`Executable::new`] give the optimised tier, the one to use wherever nothing
+//! waits for the compile; [`Kernel::compile_tier`] and [`Executable::with_tier`] let
+//! the runtime build the quick tier a swap waits for, and the optimised one after.
 
 use crate::error::{BufferError, InternalError};
 use crate::interp::Interpreter;
 use crate::ir::{Buffer, Layout, Program};
-use crate::jit::{self, KernelFn};
+use crate::jit::{self, KernelFn, Tier};
 use cranelift_jit::JITModule;
 use std::sync::Mutex;
 
@@ -19,6 +24,7 @@ pub struct Kernel {
     /// The layout's input, state and output lengths, for the check on every call.
     lens: [usize; 3],
     layout: Layout,
+    tier: Tier,
     /// The code's owner. Only touched in `Drop`; the mutex makes the type honestly
     /// `Sync` (a `JITModule` is `Send` but not `Sync`) without any `unsafe impl`, and
     /// the box keeps `Kernel` small.
@@ -30,22 +36,34 @@ impl std::fmt::Debug for Kernel {
         f.debug_struct("Kernel")
             .field("entry", &(self.entry as *const u8))
             .field("layout", &self.layout)
+            .field("tier", &self.tier)
             .finish()
     }
 }
 
 impl Kernel {
-    /// Compiles `p` with Cranelift. Fails only on a compiler bug (an unverifiable
-    /// program, or Cranelift rejecting a verified one).
+    /// Compiles `p` with Cranelift at the optimised tier. Fails only on a compiler
+    /// bug (an unverifiable program, or Cranelift rejecting a verified one).
     pub fn compile(p: &Program) -> Result<Kernel, InternalError> {
-        let (module, entry) = jit::compile(p)?;
+        Kernel::compile_tier(p, Tier::Optimised)
+    }
+
+    /// Compiles `p` at `tier`; the result computes the same bits at either tier.
+    pub fn compile_tier(p: &Program, tier: Tier) -> Result<Kernel, InternalError> {
+        let (module, entry) = jit::compile(p, tier)?;
         let l = &p.layout;
         Ok(Kernel {
             entry,
             lens: [l.input_len, l.state_len, l.output_len].map(|n| n as usize),
             layout: p.layout.clone(),
+            tier,
             module: Mutex::new(Some(Box::new(module))),
         })
+    }
+
+    /// The tier the kernel was compiled at.
+    pub fn tier(&self) -> Tier {
+        self.tier
     }
 
     /// Where the ports and state live in the three buffers.
@@ -127,12 +145,30 @@ pub enum Executable {
 }
 
 impl Executable {
-    /// Prepares `p` to run on `backend`.
+    /// Prepares `p` to run on `backend` (the JIT at the optimised tier).
     pub fn new(p: &Program, backend: Backend) -> Result<Executable, InternalError> {
+        Executable::with_tier(p, backend, Tier::Optimised)
+    }
+
+    /// Prepares `p` to run on `backend`, a JIT kernel at `tier` (the interpreter
+    /// has no tiers and ignores it).
+    pub fn with_tier(
+        p: &Program,
+        backend: Backend,
+        tier: Tier,
+    ) -> Result<Executable, InternalError> {
         Ok(match backend {
-            Backend::Jit => Executable::Jit(Kernel::compile(p)?),
+            Backend::Jit => Executable::Jit(Kernel::compile_tier(p, tier)?),
             Backend::Interp => Executable::Interp(Interpreter::new(p)?),
         })
+    }
+
+    /// The JIT kernel's tier; `None` for the interpreter.
+    pub fn tier(&self) -> Option<Tier> {
+        match self {
+            Executable::Jit(k) => Some(k.tier()),
+            Executable::Interp(_) => None,
+        }
     }
 
     /// Which backend this is.

@@ -22,6 +22,7 @@ pub mod verify;
 
 pub use error::{BufferError, InternalError};
 pub use interp::Interpreter;
+pub use jit::Tier;
 pub use kernel::{Backend, Executable, Kernel};
 pub use passes::optimize;
 pub use verify::verify;

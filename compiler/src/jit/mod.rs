@@ -8,6 +8,15 @@
 //! Transcendental operations call the `extern "C"` wrappers in [`crate::interp::math`],
 //! registered as JIT symbols, so both backends run the same libm code and agree bit for
 //! bit.
+//!
+//! **Two tiers.** A kernel is compiled at a [`Tier`], the way baseline and optimising
+//! JITs do it: [`Tier::Quick`] allocates registers with Cranelift's single-pass
+//! allocator, about twice as fast to compile and 1.2–1.7× slower to run; a swap
+//! waits only for it. [`Tier::Optimised`] uses the backtracking allocator, and the
+//! runtime compiles it off the cycle thread and upgrades the running kernel when it
+//! is ready. Both tiers translate the identical CLIF (the tier is a register
+//! allocator flag, nothing else), so their results are equal bit for bit and an
+//! upgrade never changes a law's outputs.
 
 mod schedule;
 pub mod slp;
@@ -18,6 +27,7 @@ use crate::error::InternalError;
 use crate::interp::math;
 use crate::ir::{BinaryOp, Program, UnaryOp};
 use cranelift_codegen::ir::{AbiParam, UserFuncName};
+use cranelift_codegen::isa::OwnedTargetIsa;
 use cranelift_codegen::settings::{self, Configurable};
 use cranelift_codegen::Context;
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
@@ -32,7 +42,41 @@ fn internal(what: &str, e: impl std::fmt::Display) -> InternalError {
     InternalError::new(format!("{what}: {e}"))
 }
 
-/// A module for the host with `opt_level=none` and the math wrappers as symbols.
+/// How much work Cranelift puts into a kernel's machine code. See the module
+/// documentation: both tiers translate the same CLIF and compute the same bits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum Tier {
+    /// Single-pass register allocation: the kernel a swap waits for (compiles in
+    /// roughly half the time, runs 1.2–1.7× slower).
+    Quick,
+    /// Backtracking register allocation with range splitting: the kernel that runs
+    /// once the runtime's upgrade lands (and everywhere nothing waits for it).
+    #[default]
+    Optimised,
+}
+
+impl Tier {
+    /// Both tiers, quick first.
+    pub const ALL: [Tier; 2] = [Tier::Quick, Tier::Optimised];
+
+    /// Cranelift's `regalloc_algorithm` for this tier.
+    fn regalloc(self) -> &'static str {
+        match self {
+            Tier::Quick => "single_pass",
+            Tier::Optimised => "backtracking",
+        }
+    }
+
+    /// The tier as the CLI and events name it (`quick`, `optimised`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Tier::Quick => "quick",
+            Tier::Optimised => "optimised",
+        }
+    }
+}
+
+/// The host ISA with `opt_level=none` and `tier`'s register allocator.
 ///
 /// `none`, because our own passes already fold, CSE and remove dead code, and the
 /// translator places every instruction (arithmetic in IR order, loads at first use:
@@ -40,11 +84,18 @@ fn internal(what: &str, e: impl std::fmt::Display) -> InternalError {
 /// store, which measured slower here for every benchmarked law (with pairing, PID at
 /// 6 joints ran at 1.11× the hand-written nalgebra law with `none` and 1.23× with
 /// `speed`; see `benches/kernels.rs`), and it costs compile time.
-fn new_module() -> Result<JITModule, InternalError> {
+///
+/// Built afresh for every module: detecting the host and building the flags took a
+/// median 0.5 µs here (2 000 builds per tier), against about 1 ms for a compile, so a
+/// process-wide cache would save nothing measurable.
+fn isa(tier: Tier) -> Result<OwnedTargetIsa, InternalError> {
     let mut flags = settings::builder();
     flags
         .set("opt_level", "none")
         .map_err(|e| internal("opt_level", e))?;
+    flags
+        .set("regalloc_algorithm", tier.regalloc())
+        .map_err(|e| internal("regalloc_algorithm", e))?;
     // The JIT resolves symbols to absolute addresses, so no PIC and no colocated libcalls.
     flags
         .set("is_pic", "false")
@@ -66,10 +117,15 @@ fn new_module() -> Result<JITModule, InternalError> {
             },
         )
         .map_err(|e| internal("enable_verifier", e))?;
-    let isa = cranelift_native::builder()
+    cranelift_native::builder()
         .map_err(|e| internal("host ISA", e))?
         .finish(settings::Flags::new(flags))
-        .map_err(|e| internal("building the ISA", e))?;
+        .map_err(|e| internal("building the ISA", e))
+}
+
+/// A module for the host ISA of `tier`, with the math wrappers as symbols.
+fn new_module(tier: Tier) -> Result<JITModule, InternalError> {
+    let isa = isa(tier)?;
     let mut builder = JITBuilder::with_isa(isa, default_libcall_names());
     for op in [
         UnaryOp::Sin,
@@ -118,14 +174,15 @@ fn discard(module: JITModule) {
     unsafe { module.free_memory() };
 }
 
-/// Compiles `p` into a fresh module; returns the module and the kernel's entry point.
-pub(crate) fn compile(p: &Program) -> Result<(JITModule, KernelFn), InternalError> {
-    let mut module = new_module()?;
+/// Compiles `p` at `tier` into a fresh module; returns the module and the kernel's
+/// entry point.
+pub(crate) fn compile(p: &Program, tier: Tier) -> Result<(JITModule, KernelFn), InternalError> {
+    let mut module = new_module(tier)?;
     let mut ctx = module.make_context();
     let result = build(&mut module, &mut ctx, p).and_then(|id| {
         module.define_function(id, &mut ctx).map_err(|e| {
             internal(
-                &format!("Cranelift rejected `{}`", p.name),
+                &format!("Cranelift rejected `{}` ({} tier)", p.name, tier.name()),
                 format!("{e:?}"),
             )
         })?;
@@ -151,18 +208,25 @@ pub(crate) fn compile(p: &Program) -> Result<(JITModule, KernelFn), InternalErro
     }
 }
 
-/// The CLIF of `p`'s kernel as translated, before Cranelift's optimiser rewrites it.
+/// The CLIF of `p`'s kernel as translated, before Cranelift's optimiser rewrites it
+/// (the same for both tiers).
 pub fn clif(p: &Program) -> Result<String, InternalError> {
-    let mut module = new_module()?;
+    let mut module = new_module(Tier::Optimised)?;
     let mut ctx = module.make_context();
     let result = build(&mut module, &mut ctx, p).map(|_| ctx.func.display().to_string());
     discard(module);
     result
 }
 
-/// The register-allocated machine code of `p`'s kernel, as Cranelift disassembles it.
+/// The register-allocated machine code of `p`'s optimised kernel, as Cranelift
+/// disassembles it.
 pub fn disasm(p: &Program) -> Result<String, InternalError> {
-    let mut module = new_module()?;
+    disasm_tier(p, Tier::Optimised)
+}
+
+/// The machine code of `p`'s kernel at `tier`.
+pub fn disasm_tier(p: &Program, tier: Tier) -> Result<String, InternalError> {
+    let mut module = new_module(tier)?;
     let mut ctx = module.make_context();
     ctx.set_disasm(true);
     let result = build(&mut module, &mut ctx, p).and_then(|id| {
