@@ -27,10 +27,17 @@
 //! - The flight recorder keeps the last cycles' frame, feedback and model
 //!   words and the command; on a servo error the ring is frozen (swapped with a
 //!   spare, no allocation) and [`ServoLevel::flush_events`] hands it out.
+//! - JIT laws start at the quick tier — the initial law, a requested swap and a
+//!   staged law built with [`build_tier`] alike — and their optimised kernel
+//!   lands cycles later ([`Event::Upgraded`]), compiled on the worker thread.
+//!   The upgrade changes no output bit; [`ServoLevel::wait_upgraded`] waits for
+//!   it where runs must repeat exactly (stepped mode).
 
-use crate::execution::swap::{build, probe_space, BuildConfig, CompileRequest, Outcome, Worker};
+use crate::execution::swap::{
+    build, build_tier, probe_space, BuildConfig, CompileRequest, Job, Outcome, Worker,
+};
 use crate::execution::{
-    ExecConfig, ExecReport, Execution, Gate, Limits, Loaded, Rejection, SafeOutput, Sources,
+    ExecConfig, ExecReport, Execution, Gate, Limits, Loaded, Rejection, Role, SafeOutput, Sources,
     SwapEvent,
 };
 use crate::interfaces::{
@@ -70,6 +77,9 @@ pub struct ServoConfig {
     pub admission_cycles: u32,
     /// Backend laws run on.
     pub backend: Backend,
+    /// JIT laws start at the quick tier and are upgraded to the optimised one
+    /// off the cycle thread (true), or are compiled optimised only (false).
+    pub tiered: bool,
     /// Points Planning can queue.
     pub point_capacity: usize,
     /// Planning reports `ServoError(Stale)` after holding a point this long (s).
@@ -86,7 +96,7 @@ impl ServoConfig {
     /// Defaults for `robot`: 1 kHz, model every 5 cycles, torque limits from
     /// the joints' efforts (1000 N·m where none is given), no rate limit,
     /// gravity hold, 20 ms stale timeout, a 20-cycle blend after 5 shadow
-    /// cycles, the JIT, linear interpolation and a 1000-cycle recorder.
+    /// cycles, the tiered JIT, linear interpolation and a 1000-cycle recorder.
     pub fn new(robot: Robot) -> ServoConfig {
         let torque_limit = robot
             .joints
@@ -110,6 +120,7 @@ impl ServoConfig {
             blend_cycles: 20,
             admission_cycles: 5,
             backend: Backend::Jit,
+            tiered: true,
             point_capacity: 16,
             point_timeout_s: 0.5,
             interpolation: Interpolation::Linear,
@@ -159,6 +170,23 @@ pub enum Event {
     Rejected(Rejection),
     /// A swap took effect.
     Swapped(SwapEvent),
+    /// A law's optimised kernel replaced its quick one (same outputs).
+    Upgraded {
+        /// The law (its name is unchanged by the upgrade).
+        law: LawName,
+        /// The cycle it landed before.
+        cycle: u64,
+        /// Where the law was.
+        role: Role,
+    },
+    /// A law's optimised kernel failed to compile (a compiler bug); its
+    /// quick-tier kernel goes on.
+    UpgradeFailed {
+        /// The law.
+        law: LawName,
+        /// What went wrong.
+        message: String,
+    },
     /// A servo error was latched.
     ServoError {
         /// The cycle.
@@ -202,6 +230,10 @@ pub struct ServoLevel {
     events: Vec<Event>,
     dropped_events: u64,
     pending: Vec<LawName>,
+    /// Quick-tier laws whose upgrade outcome has not arrived yet.
+    upgrades_due: u32,
+    /// A [`Job::Optimise`] kept while the worker's queue is full.
+    optimise: Option<Job>,
     cmd_error: Option<CmdErrorReason>,
     report: CycleReport,
 }
@@ -239,8 +271,10 @@ impl ServoLevel {
             feed: feed.layout(),
             space,
             backend: cfg.backend,
+            tiered: cfg.tiered,
         };
-        let law = build(&build_cfg, law_name, law_text)?;
+        let mut law = build_tier(&build_cfg, law_name, law_text, build_cfg.first_tier())?;
+        let program = law.take_program();
         feed.require(law.wants());
         let name = law.name();
         let dt = 1.0 / cfg.rate_hz;
@@ -254,6 +288,17 @@ impl ServoLevel {
         })
         .map_err(|e| e.to_string())?;
         let worker = Worker::spawn(build_cfg).map_err(|e| format!("compile worker: {e}"))?;
+        // The initial law's optimised kernel compiles while the caller sets up.
+        let upgrades_due = u32::from(program.is_some());
+        let optimise = program.and_then(|program| {
+            let build = law.build();
+            let job = Job::Optimise {
+                law: name,
+                build,
+                program,
+            };
+            worker.try_job(job).err()
+        });
         let rate = match cfg.torque_rate_limit {
             Some(r) if r.len() != n => return Err("torque_rate_limit needs n values".into()),
             r => r.map(Vec::into_boxed_slice),
@@ -302,6 +347,8 @@ impl ServoLevel {
             events: Vec::with_capacity(EVENTS),
             dropped_events: 0,
             pending: Vec::new(),
+            upgrades_due,
+            optimise,
             cmd_error: None,
             report: CycleReport {
                 cycle: 0,
@@ -423,18 +470,51 @@ impl ServoLevel {
 
     /// Stages `law`, built with [`Self::build_config`] off the cycle thread, to
     /// take over at cycle `at_cycle`, exactly as a compiled [`Self::request_swap`]
-    /// would be: shadow admission first, then the blend. Compiles nothing and
-    /// never blocks, so a real-time cycle may call it (`servolaw serve` does).
+    /// would be: shadow admission first, then the blend. A quick-tier law built
+    /// with [`build_tier`] carries its program, and the worker is asked for its
+    /// optimised kernel, which lands cycles later. Compiles nothing and never
+    /// blocks, so a real-time cycle may call it (`servolaw serve` does).
     pub fn stage(&mut self, law: Box<Loaded>, at_cycle: u64) {
-        self.take_outcome(Outcome::Ready { law, at_cycle });
+        self.take_outcome(Outcome::Ready {
+            law,
+            at_cycle,
+            upgrade_follows: false,
+        });
     }
 
-    /// Waits for the next compile outcome and stages it (stepped mode, so
-    /// that runs are deterministic). Never call it on a real-time cycle.
+    /// Waits for the next compile result (a ready or a failed law; upgrades
+    /// that arrive first are applied) and stages it (stepped mode, so that
+    /// runs are deterministic). Never call it on a real-time cycle.
     pub fn wait_compiled(&mut self) {
-        if let Some(o) = self.worker.wait_outcome() {
+        while let Some(o) = self.worker.wait_outcome() {
+            let done = matches!(o, Outcome::Ready { .. } | Outcome::Failed { .. });
             self.take_outcome(o);
+            if done {
+                return;
+            }
         }
+    }
+
+    /// Waits until every quick-tier law here has its optimised kernel (stepped
+    /// mode: the upgrade then lands on a known cycle, and runs repeat exactly,
+    /// events included). Never call it on a real-time cycle.
+    pub fn wait_upgraded(&mut self) {
+        while self.upgrades_due > 0 {
+            if let Some(job) = self.optimise.take() {
+                if let Err(job) = self.worker.try_job(job) {
+                    self.optimise = Some(job);
+                }
+            }
+            match self.worker.wait_outcome() {
+                Some(o) => self.take_outcome(o),
+                None => return,
+            }
+        }
+    }
+
+    /// True while a law here still runs (or will run) its quick-tier kernel.
+    pub fn upgrade_pending(&self) -> bool {
+        self.upgrades_due > 0
     }
 
     /// Clears a latched servo error (after Primitive has reacted).
@@ -495,6 +575,7 @@ impl ServoLevel {
     /// Never blocks; allocates nothing after start-up.
     pub fn step(&mut self, t: f64, sample: &Sample) -> &CycleReport {
         let start = Instant::now();
+        self.flush_optimise();
         if let Some(o) = self.worker.try_outcome() {
             self.take_outcome(o);
         }
@@ -603,11 +684,25 @@ impl ServoLevel {
         }
     }
 
-    /// Stages a compiled law or reports a failed one.
+    /// Stages a compiled law, reports a failed one, or applies an upgrade.
     fn take_outcome(&mut self, o: Outcome) {
         match o {
-            Outcome::Ready { law, at_cycle } => {
+            Outcome::Ready {
+                mut law,
+                at_cycle,
+                upgrade_follows,
+            } => {
                 let name = law.name();
+                if let Some(program) = law.take_program() {
+                    let build = law.build();
+                    self.queue_optimise(Job::Optimise {
+                        law: name,
+                        build,
+                        program,
+                    });
+                } else if upgrade_follows {
+                    self.upgrades_due += 1;
+                }
                 self.feed.require(law.wants());
                 match self.exec.stage(law, at_cycle) {
                     Ok(()) => self.push_event(Event::Compiled {
@@ -627,6 +722,46 @@ impl ServoLevel {
                 }
                 self.push_event(Event::CompileFailed { name, message });
             }
+            Outcome::Upgrade { law, build, exec } => self.take_upgrade(law, build, exec),
+        }
+    }
+
+    /// Puts an optimised kernel in place (an event says where), or reports
+    /// why there is none. A kernel for a law no longer here goes to the reaper.
+    fn take_upgrade(
+        &mut self,
+        law: LawName,
+        build: u64,
+        exec: Result<Box<servolaw_compiler::Executable>, String>,
+    ) {
+        self.upgrades_due = self.upgrades_due.saturating_sub(1);
+        match exec {
+            Ok(exec) => {
+                if let Some(role) = self.exec.upgrade(law, build, exec) {
+                    let cycle = self.cycle;
+                    self.push_event(Event::Upgraded { law, cycle, role });
+                }
+            }
+            Err(message) => self.push_event(Event::UpgradeFailed { law, message }),
+        }
+    }
+
+    /// Hands an optimise job to the worker, or keeps it for the next cycle.
+    /// If one is already kept (the worker is 8 jobs behind), the older one's
+    /// law stays at the quick tier.
+    fn queue_optimise(&mut self, job: Job) {
+        self.flush_optimise();
+        if self.optimise.replace(job).is_some() {
+            self.upgrades_due = self.upgrades_due.saturating_sub(1);
+        }
+        self.upgrades_due += 1;
+        self.flush_optimise();
+    }
+
+    /// Retries handing the kept optimise job to the worker. Never blocks.
+    fn flush_optimise(&mut self) {
+        if let Some(job) = self.optimise.take() {
+            self.optimise = self.worker.try_job(job).err();
         }
     }
 

@@ -95,3 +95,67 @@ fn alloc_free_cycles_with_cartesian_model_terms() {
     };
     assert_eq!(count_steps_with("avoidance", true, near), 0);
 }
+
+/// A swap whose law arrives at the quick tier: the cycles that stage it, take
+/// it over, blend, and put its optimised kernel in place (the upgrade lands
+/// inside `step`, which is the only place that takes it) allocate nothing.
+#[test]
+fn alloc_free_cycles_through_a_swap_and_its_upgrade() {
+    use servolaw_runtime::execution::Role;
+    use servolaw_runtime::servo::Event;
+    let mut s = servo("computed_torque");
+    s.wait_upgraded();
+    let text = law("pd_gravity");
+    let mut p = plant();
+    let (mut total, mut k) = (0, 0u64);
+    let mut upgraded_by = None;
+    while k < 400 || (s.upgrade_pending() && k < 20_000) {
+        let name = s.law().to_string();
+        feed_points(&mut s, &name, k);
+        if k == 100 {
+            s.request_swap("pd_gravity", &text, 150);
+            s.wait_compiled();
+        }
+        if s.upgrade_pending() {
+            // Lets the worker run on a loaded machine; not inside the count.
+            std::thread::sleep(std::time::Duration::from_micros(200));
+        }
+        let t = k as f64 * s.period();
+        let (q, qd, w) = sample(&p);
+        let smp = Sample {
+            q: &q,
+            qd: &qd,
+            wrench: w,
+            tau_theta: None,
+            fresh: true,
+        };
+        let mut tau = [0.0; 7];
+        total += allocations(|| tau.copy_from_slice(&s.step(t, &smp).tau));
+        if k >= 100 && upgraded_by.is_none() && !s.upgrade_pending() {
+            upgraded_by = Some(k);
+        }
+        p.step(&tau, s.period()).expect("plant");
+        k += 1;
+    }
+    assert_eq!(total, 0);
+    assert_eq!(s.law().as_str(), "pd_gravity");
+    let mut events = Vec::new();
+    s.flush_events(&mut events);
+    let landed = events.iter().find_map(|e| match e {
+        Event::Upgraded { law, cycle, role } if law.as_str() == "pd_gravity" => {
+            Some((*cycle, *role))
+        }
+        _ => None,
+    });
+    let Some((cycle, role)) = landed else {
+        panic!("the swap's upgrade never landed: {events:?}")
+    };
+    assert!(
+        cycle >= 100 && Some(cycle) <= upgraded_by,
+        "landed at {cycle}"
+    );
+    assert!(matches!(
+        role,
+        Role::Staged | Role::Running | Role::BlendingOut
+    ));
+}

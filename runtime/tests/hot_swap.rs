@@ -2,21 +2,28 @@
 //! 10 ms): the new law takes over on exactly the commanded cycle with no
 //! torque step larger than the run's ordinary ones, and a law that fails to
 //! compile or to pass admission changes nothing at all (checked bit for bit
-//! against a twin run without the request).
+//! against a twin run without the request). Laws start at the quick JIT tier
+//! and are upgraded a few cycles later; the upgrade changes no bit of the run
+//! (checked against a twin compiled at the optimised tier only).
 
 #[path = "servo_util.rs"]
 mod util;
 
-use servolaw_runtime::servo::Event;
+use servolaw_compiler::Tier;
+use servolaw_runtime::execution::Role;
+use servolaw_runtime::servo::{Event, ServoLevel};
 use servolaw_runtime::status::{CmdErrorReason, Status};
 use util::*;
 
+type Run = (Vec<Vec<f64>>, Vec<Status>, Vec<String>, Vec<Event>);
+
 /// Runs `cycles` cycles of computed_torque; `before(k, servo)` runs before each step.
-fn run(
-    cycles: u64,
-    mut before: impl FnMut(u64, &mut servolaw_runtime::servo::ServoLevel),
-) -> (Vec<Vec<f64>>, Vec<Status>, Vec<String>, Vec<Event>) {
-    let mut s = servo("computed_torque");
+fn run(cycles: u64, before: impl FnMut(u64, &mut ServoLevel)) -> Run {
+    run_on(servo("computed_torque"), cycles, before)
+}
+
+/// [`run`] on the servo level `s`.
+fn run_on(mut s: ServoLevel, cycles: u64, mut before: impl FnMut(u64, &mut ServoLevel)) -> Run {
     let mut p = plant();
     let (mut taus, mut statuses, mut laws) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..cycles {
@@ -111,4 +118,69 @@ fn a_law_that_outputs_nan_fails_admission_and_changes_nothing() {
     assert!(rejected, "and fail admission: {events:?}");
     assert_eq!(taus, reference);
     assert!(laws.iter().all(|l| l == "computed_torque"));
+}
+
+/// A swap whose law arrives at the quick tier and is upgraded cycles later,
+/// after the initial law's own upgrade: every command, status and law name of
+/// the run is bit-identical to a twin that compiled the optimised tier only,
+/// and the upgrades keep the names.
+#[test]
+fn upgrades_change_no_bit_of_the_run() {
+    const AT: u64 = 310;
+    let text = law("pd_gravity");
+    let swap_then_upgrade = |k: u64, s: &mut ServoLevel| match k {
+        0 => {
+            assert_eq!(s.running().tier(), Some(Tier::Optimised), "the twin's");
+        }
+        300 => {
+            s.request_swap("pd_gravity", &text, AT);
+            s.wait_compiled();
+        }
+        330 => s.wait_upgraded(),
+        _ => {}
+    };
+    let optimised_only = servo_with("computed_torque", |c| c.tiered = false);
+    let reference = run_on(optimised_only, 400, swap_then_upgrade);
+    let mut tiered = servo("computed_torque");
+    assert_eq!(tiered.running().tier(), Some(Tier::Quick));
+    assert!(tiered.upgrade_pending());
+    tiered.wait_upgraded();
+    assert_eq!(tiered.running().tier(), Some(Tier::Optimised));
+    let mut tiers = Vec::new();
+    let (taus, statuses, laws, events) = run_on(tiered, 400, |k, s| {
+        if k == 300 {
+            s.request_swap("pd_gravity", &text, AT);
+            s.wait_compiled();
+        }
+        if k == 330 {
+            s.wait_upgraded();
+            assert!(!s.upgrade_pending());
+        }
+        tiers.push(s.running().tier());
+    });
+    assert_eq!(taus, reference.0, "the upgrade changed a command");
+    assert_eq!(statuses, reference.1);
+    assert_eq!(laws, reference.2, "names are unchanged by upgrades");
+    assert_eq!(laws[AT as usize], "pd_gravity");
+    assert_eq!(tiers[330], Some(Tier::Optimised));
+    let upgraded: Vec<_> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Upgraded { law, cycle, role } => Some((law.to_string(), *cycle, *role)),
+            _ => None,
+        })
+        .collect();
+    let [(first, 0, Role::Running), (name, cycle, role)] = &upgraded[..] else {
+        panic!("the initial law's upgrade, then the swap's: {upgraded:?}")
+    };
+    assert_eq!(
+        (first.as_str(), name.as_str()),
+        ("computed_torque", "pd_gravity")
+    );
+    assert!((300..=330).contains(cycle), "landed at {cycle}");
+    assert!(matches!(role, Role::Staged | Role::Running), "{role:?}");
+    assert!(reference
+        .3
+        .iter()
+        .all(|e| !matches!(e, Event::Upgraded { .. })));
 }

@@ -26,6 +26,13 @@
 //! its code pages, which must not happen on the cycle thread). A law that fails
 //! admission, or is not admitted by its cycle, is rejected and the running law
 //! goes on as if nothing had happened.
+//!
+//! **Upgrade.** A law a swap waited for usually runs a quick-tier kernel
+//! first ([`swap`]). Its optimised kernel arrives later and
+//! [`Execution::upgrade`] puts it in place wherever the law is — staged,
+//! running or blending out — found by name and build, keeping the law's
+//! buffers and state; the quick kernel goes to the worker to be dropped. Both
+//! tiers compute the same bits, so outputs do not change.
 
 pub mod binding;
 pub mod guard;
@@ -36,15 +43,21 @@ use crate::status::{ServoErrorReason, Status};
 use crate::world_model::feed::{FeedLayout, Wants};
 use binding::{BindError, Binding, Source};
 pub use guard::{Limits, SafeOutput};
-use servolaw_compiler::ir::Layout;
-use servolaw_compiler::Executable;
+use servolaw_compiler::ir::{Layout, Program};
+use servolaw_compiler::{Executable, Tier};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
 
 /// A law ready to run: its kernel, binding and pre-sized buffers.
 #[derive(Debug)]
 pub struct Loaded {
     name: LawName,
+    /// Unique per `Loaded` in the process: an upgrade names the build it is
+    /// for, so it never lands on another law that reuses the name.
+    build: u64,
     exec: Executable,
+    /// A quick-tier law's program, until the worker is asked to optimise it.
+    program: Option<Box<Program>>,
     binding: Binding,
     inputs: Box<[f64]>,
     state: Box<[f64]>,
@@ -97,8 +110,11 @@ impl Loaded {
         if let Some(init) = layout.state_init.get(..state.len()) {
             state.copy_from_slice(init);
         }
+        static BUILDS: AtomicU64 = AtomicU64::new(1);
         Ok(Loaded {
             name,
+            build: BUILDS.fetch_add(1, Ordering::Relaxed),
+            program: None,
             inputs: vec![0.0; layout.input_len as usize].into_boxed_slice(),
             outputs: vec![0.0; layout.output_len as usize].into_boxed_slice(),
             state,
@@ -110,6 +126,45 @@ impl Loaded {
     /// The law's name.
     pub fn name(&self) -> LawName {
         self.name
+    }
+
+    /// Which build of the name this is (unique in the process).
+    pub fn build(&self) -> u64 {
+        self.build
+    }
+
+    /// The JIT tier of the kernel; `None` on the interpreter.
+    pub fn tier(&self) -> Option<Tier> {
+        self.exec.tier()
+    }
+
+    /// Keeps the law's program, for its optimised kernel to be compiled later.
+    pub fn set_program(&mut self, program: Box<Program>) {
+        self.program = Some(program);
+    }
+
+    /// Takes the program kept by [`Loaded::set_program`].
+    pub fn take_program(&mut self) -> Option<Box<Program>> {
+        self.program.take()
+    }
+
+    /// Puts the kernel in `exec` in place of the law's, leaving buffers and
+    /// state as they are; the box comes back holding the old kernel. Refuses
+    /// (gives `exec` back as it was) a kernel of another layout. Swaps in
+    /// place: compares, allocates nothing.
+    pub fn replace_exec(
+        &mut self,
+        mut exec: Box<Executable>,
+    ) -> Result<Box<Executable>, Box<Executable>> {
+        if exec.layout() != self.exec.layout() {
+            return Err(exec);
+        }
+        std::mem::swap(&mut self.exec, &mut *exec);
+        Ok(exec)
+    }
+
+    fn is(&self, name: LawName, build: u64) -> bool {
+        self.name == name && self.build == build
     }
 
     /// The optional model terms the law reads.
@@ -259,6 +314,17 @@ pub struct Rejection {
     pub why: RejectReason,
 }
 
+/// Where an upgraded law was when its optimised kernel landed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// Staged, in shadow admission.
+    Staged,
+    /// The running law.
+    Running,
+    /// The old law of a blend.
+    BlendingOut,
+}
+
 /// What a cycle may do, decided by the servo level.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Gate {
@@ -295,7 +361,8 @@ pub struct Execution {
     current: Box<Loaded>,
     candidate: Option<Candidate>,
     blend: Option<(Box<Loaded>, u32)>,
-    retiring: Option<Box<Loaded>>,
+    /// A law or kernel for the reaper, kept while its queue is full.
+    retiring: Option<swap::Job>,
     reaper: Option<SyncSender<swap::Job>>,
     tau: Box<[f64]>,
     prev: Box<[f64]>,
@@ -379,6 +446,30 @@ impl Execution {
             passed: 0,
         });
         Ok(())
+    }
+
+    /// Puts the optimised kernel `exec` in place of the kernel of the law
+    /// named `law` (build `build`), wherever it is; the replaced kernel, or
+    /// `exec` when no such law is here (or its layout differs), goes to the
+    /// reaper. Returns where it landed. Never allocates and never blocks.
+    pub fn upgrade(&mut self, law: LawName, build: u64, exec: Box<Executable>) -> Option<Role> {
+        let (target, role) =
+            if let Some(c) = self.candidate.as_mut().filter(|c| c.law.is(law, build)) {
+                (&mut *c.law, Role::Staged)
+            } else if self.current.is(law, build) {
+                (&mut *self.current, Role::Running)
+            } else if let Some((old, _)) = self.blend.as_mut().filter(|(o, _)| o.is(law, build)) {
+                (&mut **old, Role::BlendingOut)
+            } else {
+                self.keep_for_reaper(swap::Job::Discard(exec));
+                return None;
+            };
+        let (old, landed) = match target.replace_exec(exec) {
+            Ok(old) => (old, Some(role)),
+            Err(refused) => (refused, None),
+        };
+        self.keep_for_reaper(swap::Job::Discard(old));
+        landed
     }
 
     /// One cycle. `gravity` is the latest g for [`SafeOutput::GravityHold`].
@@ -494,28 +585,32 @@ impl Execution {
         Ok(())
     }
 
-    /// Hands a law to the reaper, or keeps it until the reaper has room. If
-    /// one is already kept and the reaper is still full, the older one is
-    /// dropped here (rare: two retirements faster than the worker drains).
+    /// Hands a law to the reaper (see [`Self::keep_for_reaper`]).
     fn retire(&mut self, law: Box<Loaded>) {
+        self.keep_for_reaper(swap::Job::Retire(law));
+    }
+
+    /// Hands a retired law or kernel to the reaper, or keeps it until the
+    /// reaper has room. If one is already kept and the reaper is still full,
+    /// the older one is dropped here (rare: two retirements faster than the
+    /// worker drains).
+    fn keep_for_reaper(&mut self, job: swap::Job) {
         self.flush_retired();
-        if let Some(older) = self.retiring.replace(law) {
+        if let Some(older) = self.retiring.replace(job) {
             drop(older);
         }
         self.flush_retired();
     }
 
-    /// Retries handing the kept law to the reaper.
+    /// Retries handing the kept law or kernel to the reaper.
     fn flush_retired(&mut self) {
-        let (Some(tx), Some(law)) = (&self.reaper, self.retiring.take()) else {
+        let (Some(tx), Some(job)) = (&self.reaper, self.retiring.take()) else {
             return;
         };
-        match tx.try_send(swap::Job::Retire(law)) {
+        match tx.try_send(job) {
             Ok(()) => {}
             Err(TrySendError::Full(job) | TrySendError::Disconnected(job)) => {
-                if let swap::Job::Retire(l) = job {
-                    self.retiring = Some(l);
-                }
+                self.retiring = Some(job);
             }
         }
     }

@@ -21,6 +21,11 @@
 //! refuses it, Primitive goes back to naming the running law. The servo level
 //! needed no change beyond staging a law built elsewhere
 //! ([`ServoLevel::stage`](crate::servo::ServoLevel::stage)).
+//!
+//! [`prepare`] builds the quick tier, so a save swaps in after the shorter
+//! compile; the law carries its program, and the servo level has its worker
+//! compile the optimised kernel when the law is staged. It lands a few cycles
+//! later under the same name and changes no output bit (an `upgraded` event).
 
 use super::log::Log;
 use super::primitive::{Change, LawSpace, Primitive};
@@ -28,7 +33,7 @@ use super::run::{Loop, Mode, RunOptions, RunResult};
 use super::spec::{Action, Profile, Scenario};
 use super::summary::Summary;
 use super::trajectory::Trajectory;
-use crate::execution::swap::{build, BuildConfig};
+use crate::execution::swap::{build_tier, BuildConfig};
 use crate::execution::Loaded;
 use crate::interfaces::{Cz, LawName, OpAlgorithm, OperatorCommand, Source};
 use crate::servo::{Backend, ServoConfig, ServoLevel};
@@ -63,11 +68,12 @@ impl Prepared {
     }
 }
 
-/// Compiles `text` as law `name` and binds it with `cfg` (a session's
-/// [`Session::build_config`]). Allocates and takes milliseconds: call it off
-/// the cycle thread. Errors are rendered diagnostics or binding faults.
+/// Compiles `text` as law `name` at the first tier (quick, for the JIT) and
+/// binds it with `cfg` (a session's [`Session::build_config`]). Allocates and
+/// takes a millisecond or so: call it off the cycle thread. Errors are
+/// rendered diagnostics or binding faults.
 pub fn prepare(cfg: &BuildConfig, name: &str, text: &str) -> Result<Prepared, String> {
-    let law = build(cfg, name, text)?;
+    let law = build_tier(cfg, name, text, cfg.first_tier())?;
     Ok(Prepared {
         name: name.to_string(),
         law: Box::new(law),
@@ -139,6 +145,8 @@ pub struct Progress {
     pub last_swap: Option<(f64, f64)>,
     /// Staged laws refused so far (admission, lateness).
     pub rejected: u32,
+    /// Quick-tier kernels replaced by their optimised ones so far.
+    pub upgrades: u32,
 }
 
 /// The closed loop, one cycle at a time. See the module documentation.
@@ -258,6 +266,7 @@ impl Session {
             swaps: u32::try_from(lp.swaps.len()).unwrap_or(u32::MAX),
             last_swap: lp.swaps.last().map(|(_, r)| (r.t, r.bump)),
             rejected: lp.rejected,
+            upgrades: lp.upgrades,
         }
     }
 
@@ -291,7 +300,12 @@ pub(super) fn start(sc: &Scenario, opts: &RunOptions, mode: Mode) -> Result<Loop
         super::scenario_law(sc, opts.law.as_deref().unwrap_or(&sc.law.name))?;
     let compiled = compile_law(&law_name, &law_text, robot.n())?;
     let space = law_space(&compiled)?;
-    let servo = ServoLevel::new(servo_config(sc, &robot, opts)?, &law_name, &law_text)?;
+    let mut servo = ServoLevel::new(servo_config(sc, &robot, opts)?, &law_name, &law_text)?;
+    if mode == Mode::Stepped {
+        // The initial law's upgrade lands before the first cycle, so stepped
+        // runs repeat exactly, events included.
+        servo.wait_upgraded();
+    }
     let q0 = sc.robot.q0.clone();
     let mut primitive = Primitive::new(sc, &robot, space, servo.dim(), &law_name, &q0)?;
     for e in &sc.events {

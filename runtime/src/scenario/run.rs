@@ -128,6 +128,8 @@ pub(super) struct Loop {
     pub(super) records: Vec<EventRecord>,
     pub(super) swaps: Vec<(usize, SwapRecord)>,
     pub(super) rejected: u32,
+    /// Kernel upgrades that landed.
+    pub(super) upgrades: u32,
     cycle_ns: Vec<u64>,
     tau_applied: Vec<f64>,
     /// This cycle's sample and command (reused, so a cycle allocates nothing).
@@ -243,6 +245,7 @@ impl Loop {
             records: Vec::new(),
             swaps: Vec::new(),
             rejected: 0,
+            upgrades: 0,
             cycle_ns: Vec::with_capacity(cycles as usize),
             tau_applied: vec![0.0; n],
             q: sc.robot.q0.clone(),
@@ -385,6 +388,7 @@ impl Loop {
             };
             self.servo.request_swap(&name, &text, at);
             self.servo.wait_compiled();
+            self.servo.wait_upgraded();
             self.note(t, "swap_request", format!("{name} asked for cycle {at}"));
         }
         Ok(())
@@ -557,6 +561,17 @@ impl Loop {
                 Event::ServoError { reason, .. } => self.note(t, "servo_error", reason.to_string()),
                 Event::Compiled { law, at_cycle } => {
                     self.note(t, "compiled", format!("{law} staged for cycle {at_cycle}"))
+                }
+                Event::Upgraded { law, role, .. } => {
+                    self.upgrades += 1;
+                    self.note(
+                        t,
+                        "upgraded",
+                        format!("{law}: optimised kernel in ({role:?})"),
+                    )
+                }
+                Event::UpgradeFailed { law, message } => {
+                    self.note(t, "upgrade_failed", format!("{law}: {message}"))
                 }
                 Event::Recording(_) => {}
             }

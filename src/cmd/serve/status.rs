@@ -14,10 +14,10 @@ use std::time::{Duration, Instant};
 
 /// Words of the status packet: cycles, t, status, err max, err rms, p50,
 /// p99, misses, swaps, refused, joint path, last swap's time and bump (NaN
-/// for none), then the law name's bytes, six to a word (each word an integer
+/// for none), kernel upgrades, then the law name's bytes, six to a word (each word an integer
 /// below 2⁴⁸, exact in an f64).
 pub const WORDS: usize = HEAD + NAME_WORDS;
-const HEAD: usize = 13;
+const HEAD: usize = 14;
 const NAME_WORDS: usize = LawName::MAX_LEN.div_ceil(6);
 
 /// Packs `p` (and the late-cycle count) into packet words. No allocation.
@@ -36,6 +36,7 @@ pub fn encode(p: &Progress, late: u64, w: &mut [f64; WORDS]) {
         f64::from(u8::from(p.joint_path)),
         p.last_swap.map_or(f64::NAN, |s| s.0),
         p.last_swap.map_or(f64::NAN, |s| s.1),
+        f64::from(p.upgrades),
     ];
     w[..HEAD].copy_from_slice(&head);
     let bytes = p.law.as_str().as_bytes();
@@ -63,6 +64,7 @@ struct Snapshot {
     rejected: u32,
     joint: bool,
     last_swap: Option<(f64, f64)>,
+    upgrades: u32,
     law: String,
 }
 
@@ -86,6 +88,7 @@ fn decode(w: &[f64; WORDS]) -> Snapshot {
         rejected: w[9] as u32,
         joint: w[10] != 0.0,
         last_swap: (!w[11].is_nan()).then_some((w[11], w[12])),
+        upgrades: w[13] as u32,
         law: String::from_utf8_lossy(&bytes).into_owned(),
     }
 }
@@ -208,7 +211,8 @@ impl Printer {
         self.drawn = false;
     }
 
-    /// Reads the newest snapshot; announces a new law or a refused version,
+    /// Reads the newest snapshot; announces a new law, an upgraded kernel or a
+    /// refused version,
     /// then draws the status line.
     fn update(&mut self) {
         let mut w = [0.0; WORDS];
@@ -224,6 +228,13 @@ impl Printer {
             let m = format!(
                 "t={t:.3} s  {} took over (bump {bump:.4} N m)",
                 display_name(&s.law)
+            );
+            self.message(&m);
+        }
+        if s.upgrades > self.last.as_ref().map_or(0, |p| p.upgrades) {
+            let m = format!(
+                "t={:.3} s  optimised kernel in place of the quick one (same outputs)",
+                s.t
             );
             self.message(&m);
         }
@@ -273,6 +284,7 @@ mod tests {
             swaps: 3,
             last_swap: Some((10.5, 0.25)),
             rejected: 1,
+            upgrades: 2,
         };
         let mut w = [0.0; WORDS];
         encode(&p, 7, &mut w);
@@ -285,6 +297,7 @@ mod tests {
         );
         assert_eq!((s.p50_ns, s.p99_ns, s.joint), (2_050, 9_900, true));
         assert_eq!(s.last_swap, Some((10.5, 0.25)));
+        assert_eq!(s.upgrades, 2);
         let none = Progress {
             last_swap: None,
             ..p
