@@ -2,11 +2,17 @@
 //! callable kernel, and evaluation time per call of the JIT kernel and of the
 //! interpreter over varied inputs, measured in the same run so their ratio means
 //! something on a noisy machine.
+//!
+//! Both JIT tiers are measured. `compile_us` is text → callable kernel at the quick
+//! tier, what a swap waits for; `compile_optimised_us` is the same at the optimised
+//! tier, which the runtime compiles afterwards off the cycle thread. `jit_ns` is the
+//! optimised kernel (the one that runs once the upgrade lands), `jit_quick_ns` the
+//! quick one. The two tiers' compiles alternate, so load drifts hit both alike.
 
 use super::common::{read_law, sources, SizeArgs};
 use serde_json::json;
-use servolaw_compiler::pipeline::compile;
-use servolaw_compiler::{Backend, Executable};
+use servolaw_compiler::pipeline::{compile, Compiled, Options, Sources};
+use servolaw_compiler::{Backend, Executable, Tier};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -46,28 +52,20 @@ pub fn run(args: Args) -> ExitCode {
     };
     let src = sources(&args.file.display().to_string(), &text);
     let options = args.sizes.options();
-    let mut compile_us = Vec::with_capacity(args.compiles);
-    let mut last = None;
+    let mut times = [Vec::new(), Vec::new()];
+    let mut last = [None, None];
     for _ in 0..args.compiles.max(1) {
-        let t0 = Instant::now();
-        let compiled = match compile(&src, &options) {
-            Ok(c) => c,
-            Err(diags) => {
-                super::common::print_diagnostics(&src, &diags);
-                return ExitCode::from(1);
-            }
-        };
-        let kernel = match Executable::new(&compiled.program, Backend::Jit) {
-            Ok(k) => k,
-            Err(e) => {
-                eprintln!("internal error: {e}");
-                return ExitCode::from(3);
-            }
-        };
-        compile_us.push(t0.elapsed().as_secs_f64() * 1e6);
-        last = Some((compiled, kernel));
+        for (k, tier) in Tier::ALL.into_iter().enumerate() {
+            let t0 = Instant::now();
+            let built = match compile_to_kernel(&src, &options, tier) {
+                Ok(b) => b,
+                Err(code) => return code,
+            };
+            times[k].push(t0.elapsed().as_secs_f64() * 1e6);
+            last[k] = Some(built);
+        }
     }
-    let Some((compiled, mut jit)) = last else {
+    let [Some((_, mut quick)), Some((compiled, mut jit))] = last else {
         return ExitCode::from(2);
     };
     let mut interp = match Executable::new(&compiled.program, Backend::Interp) {
@@ -78,30 +76,70 @@ pub fn run(args: Args) -> ExitCode {
         }
     };
     let jit_ns = time_eval(&mut jit);
+    let jit_quick_ns = time_eval(&mut quick);
     let interp_ns = time_eval(&mut interp);
+    let [quick_us, optimised_us] = times;
+    let (compile, compile_opt) = (stats(quick_us), stats(optimised_us));
     let ratio = interp_ns.median / jit_ns.median;
-    let compile = stats(compile_us);
     if args.format == super::ports::Format::Json {
         super::common::print_json(&json!({
             "law": compiled.law.name,
             "compile_us": compile,
+            "compile_optimised_us": compile_opt,
             "jit_ns": jit_ns,
+            "jit_quick_ns": jit_quick_ns,
             "interp_ns": interp_ns,
             "interp_over_jit": ratio,
         }));
     } else {
         println!("law {}", compiled.law.name);
-        println!(
-            "compile (text → kernel): median {:.0} µs (min {:.0}, max {:.0})",
-            compile.median, compile.min, compile.max
+        let line = |what: &str, s: &Stats| {
+            println!(
+                "{what}: median {:.0} µs (min {:.0}, max {:.0})",
+                s.median, s.min, s.max
+            )
+        };
+        line(
+            "compile (text → kernel), quick tier, a swap waits for it",
+            &compile,
         );
-        println!("jit eval:    median {:.1} ns per call", jit_ns.median);
+        line(
+            "compile (text → kernel), optimised tier, off the cycle ",
+            &compile_opt,
+        );
         println!(
-            "interp eval: median {:.1} ns per call ({ratio:.1}× the JIT)",
+            "jit eval, optimised: median {:.1} ns per call",
+            jit_ns.median
+        );
+        println!(
+            "jit eval, quick:     median {:.1} ns per call ({:.2}× the optimised)",
+            jit_quick_ns.median,
+            jit_quick_ns.median / jit_ns.median
+        );
+        println!(
+            "interp eval:         median {:.1} ns per call ({ratio:.1}× the optimised JIT)",
             interp_ns.median
         );
     }
     ExitCode::SUCCESS
+}
+
+/// Law text → callable JIT kernel at `tier` (what the compile times measure).
+/// Diagnostics are printed; the error is the exit code.
+fn compile_to_kernel(
+    src: &Sources,
+    options: &Options,
+    tier: Tier,
+) -> Result<(Compiled, Executable), ExitCode> {
+    let compiled = compile(src, options).map_err(|diags| {
+        super::common::print_diagnostics(src, &diags);
+        ExitCode::from(1)
+    })?;
+    let kernel = Executable::with_tier(&compiled.program, Backend::Jit, tier).map_err(|e| {
+        eprintln!("internal error: {e}");
+        ExitCode::from(3)
+    })?;
+    Ok((compiled, kernel))
 }
 
 /// Per-call time in ns: the median, min and max over 31 batches of calls that cycle

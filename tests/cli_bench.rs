@@ -1,0 +1,44 @@
+//! `servolaw bench --format json`: the keys issue 4 names (`compile_us`, `jit_ns`,
+//! `interp_ns`) and the second tier's (`compile_optimised_us`, `jit_quick_ns`), each
+//! `{median, min, max}` in order; no timing thresholds.
+
+use serde_json::Value;
+use std::process::Command;
+
+#[test]
+fn bench_json_has_both_tiers_in_the_stats_shape() {
+    let law = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/algorithms/computed_torque.law"
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_servolaw"))
+        .args(["bench", law, "--compiles", "3", "--format", "json"])
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(v["law"], "computed_torque");
+    for key in [
+        "compile_us",
+        "compile_optimised_us",
+        "jit_ns",
+        "jit_quick_ns",
+        "interp_ns",
+    ] {
+        let s = &v[key];
+        let get = |k: &str| {
+            s[k].as_f64()
+                .unwrap_or_else(|| panic!("{key}.{k} missing: {v}"))
+        };
+        let (min, median, max) = (get("min"), get("median"), get("max"));
+        assert!(
+            0.0 < min && min <= median && median <= max,
+            "{key}: {min} {median} {max}"
+        );
+    }
+    assert!(v["interp_over_jit"].as_f64().is_some_and(|r| r > 0.0));
+}
