@@ -233,7 +233,7 @@ impl Printer {
         }
         if s.upgrades > self.last.as_ref().map_or(0, |p| p.upgrades) {
             let m = format!(
-                "t={:.3} s  optimised kernel in place of the quick one (same outputs)",
+                "by t={:.3} s  optimised kernel in place of the quick one (same outputs)",
                 s.t
             );
             self.message(&m);
