@@ -1,6 +1,7 @@
-//! The two JIT tiers compute the same bits. `Tier::Quick` (single-pass register
-//! allocation, the kernel a swap waits for) and `Tier::Optimised` (backtracking, the
-//! kernel the runtime upgrades to) translate the identical CLIF, so every output and
+//! The two JIT tiers compute the same bits. `Tier::Quick` (scalar code, one load per
+//! input word, single-pass register allocation: the kernel a swap waits for) and
+//! `Tier::Optimised` (pairs, backtracking: the kernel the runtime upgrades to) compute
+//! the same IEEE operations on the same operands in the same order, so every output and
 //! state word must be equal bit for bit (any NaN equals any NaN) — for every law in
 //! `algorithms/` and for random laws from the differential-test generator. The
 //! interpreter, the reference semantics, is checked alongside.

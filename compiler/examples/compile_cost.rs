@@ -4,15 +4,22 @@
 //!
 //! `cargo build --release -p servolaw-compiler --example compile_cost`, then
 //! `valgrind --tool=callgrind target/release/examples/compile_cost singularity_robust 5`
-//! (law names from `algorithms/`, default all of them; repetitions default 5). Without
-//! valgrind it prints the median wall time per law.
+//! (law names from `algorithms/`, default all of them; repetitions default 5; `--quick`
+//! for the quick tier, else the optimised one). Without valgrind it prints the median
+//! wall time per law.
 
 use servolaw_compiler::pipeline::{compile, Options, Sources};
-use servolaw_compiler::Kernel;
+use servolaw_compiler::{Kernel, Tier};
 use std::time::Instant;
 
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let tier = if args.iter().any(|a| a == "--quick") {
+        Tier::Quick
+    } else {
+        Tier::Optimised
+    };
+    args.retain(|a| a != "--quick");
     let reps = match args.last().and_then(|a| a.parse::<usize>().ok()) {
         Some(r) => {
             args.pop();
@@ -43,7 +50,7 @@ fn main() {
         for _ in 0..reps {
             let t = Instant::now();
             let compiled = compile(&src, &options).expect("shipped laws compile");
-            let kernel = Kernel::compile(&compiled.program).expect("kernel");
+            let kernel = Kernel::compile_tier(&compiled.program, tier).expect("kernel");
             times.push(t.elapsed().as_secs_f64() * 1e6);
             drop(kernel);
         }

@@ -1,6 +1,6 @@
 //! Both JIT tiers agree bit for bit with the interpreter on random IR programs fed
 //! special values, before and after `optimize`; and they really are different
-//! machine code (else the quick tier would buy nothing), from the same CLIF.
+//! machine code (else the quick tier would buy nothing).
 
 mod common;
 

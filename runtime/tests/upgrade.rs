@@ -1,7 +1,7 @@
 //! Kernel upgrades in Execution, on cycles chosen here: a quick-tier law's
 //! optimised kernel is put in place while the law is running, staged and
 //! blending out, and every cycle's command is bit-identical to a twin that ran
-//! optimised kernels throughout (the tiers translate the same CLIF). The law's
+//! optimised kernels throughout (the tiers compute the same operations). The law's
 //! name and build are unchanged; the replaced kernels, and upgrades for laws
 //! that are gone, reach the reaper.
 

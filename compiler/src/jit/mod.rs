@@ -10,13 +10,16 @@
 //! bit.
 //!
 //! **Two tiers.** A kernel is compiled at a [`Tier`], the way baseline and optimising
-//! JITs do it: [`Tier::Quick`] allocates registers with Cranelift's single-pass
-//! allocator, about twice as fast to compile and 1.2–1.7× slower to run; a swap
-//! waits only for it. [`Tier::Optimised`] uses the backtracking allocator, and the
-//! runtime compiles it off the cycle thread and upgrades the running kernel when it
-//! is ready. Both tiers translate the identical CLIF (the tier is a register
-//! allocator flag, nothing else), so their results are equal bit for bit and an
-//! upgrade never changes a law's outputs.
+//! JITs do it: [`Tier::Quick`] translates without pairing, loads each input word once,
+//! and allocates registers with Cranelift's single-pass allocator: about 2.4× faster
+//! to compile and 1.1–1.8× slower to run; a swap waits only for it.
+//! [`Tier::Optimised`] pairs words into `f64x2` instructions, reloads input words
+//! where the schedule asks, and uses the backtracking allocator; the runtime compiles
+//! it off the cycle thread and upgrades the running kernel when it is ready. Both
+//! tiers compute the same IEEE operations on the same operands in the same order
+//! (they differ in which words share a vector register and in where words are
+//! loaded), so their results are equal bit for bit and an upgrade never changes a
+//! law's outputs.
 
 mod schedule;
 pub mod slp;
@@ -42,12 +45,13 @@ fn internal(what: &str, e: impl std::fmt::Display) -> InternalError {
     InternalError::new(format!("{what}: {e}"))
 }
 
-/// How much work Cranelift puts into a kernel's machine code. See the module
-/// documentation: both tiers translate the same CLIF and compute the same bits.
+/// How much work goes into a kernel's machine code. See the module documentation:
+/// both tiers compute the same bits.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize)]
 pub enum Tier {
-    /// Single-pass register allocation: the kernel a swap waits for (compiles in
-    /// roughly half the time, runs 1.2–1.7× slower).
+    /// Scalar code, one load per input word, single-pass register allocation: the
+    /// kernel a swap waits for (compiles in well under half the time, runs 1.1–1.8×
+    /// slower).
     Quick,
     /// Backtracking register allocation with range splitting: the kernel that runs
     /// once the runtime's upgrade lands (and everywhere nothing waits for it).
@@ -58,6 +62,14 @@ pub enum Tier {
 impl Tier {
     /// Both tiers, quick first.
     pub const ALL: [Tier; 2] = [Tier::Quick, Tier::Optimised];
+
+    /// How this tier translates the program (see [`translate::Style`]).
+    fn style(self) -> translate::Style {
+        match self {
+            Tier::Quick => translate::Style::FAST_COMPILE,
+            Tier::Optimised => translate::Style::FAST_KERNEL,
+        }
+    }
 
     /// Cranelift's `regalloc_algorithm` for this tier.
     fn regalloc(self) -> &'static str {
@@ -148,8 +160,14 @@ fn new_module(tier: Tier) -> Result<JITModule, InternalError> {
     Ok(JITModule::new(builder))
 }
 
-/// Declares the kernel function in `module` and translates `p` into `ctx.func`.
-fn build(module: &mut JITModule, ctx: &mut Context, p: &Program) -> Result<FuncId, InternalError> {
+/// Declares the kernel function in `module` and translates `p` into `ctx.func` the
+/// way `tier` does.
+fn build(
+    module: &mut JITModule,
+    ctx: &mut Context,
+    p: &Program,
+    tier: Tier,
+) -> Result<FuncId, InternalError> {
     crate::verify::verify(p).map_err(|e| internal(&format!("compiling `{}`", p.name), e))?;
     let mut sig = module.make_signature();
     for _ in 0..3 {
@@ -163,7 +181,7 @@ fn build(module: &mut JITModule, ctx: &mut Context, p: &Program) -> Result<FuncI
     ctx.func.name = UserFuncName::user(0, id.as_u32());
     let mut fctx = FunctionBuilderContext::new();
     let builder = FunctionBuilder::new(&mut ctx.func, &mut fctx);
-    Translator::new(builder, module, p, translate::Style::FAST_KERNEL).translate_program(p)?;
+    Translator::new(builder, module, p, tier.style()).translate_program(p)?;
     Ok(id)
 }
 
@@ -179,7 +197,7 @@ fn discard(module: JITModule) {
 pub(crate) fn compile(p: &Program, tier: Tier) -> Result<(JITModule, KernelFn), InternalError> {
     let mut module = new_module(tier)?;
     let mut ctx = module.make_context();
-    let result = build(&mut module, &mut ctx, p).and_then(|id| {
+    let result = build(&mut module, &mut ctx, p, tier).and_then(|id| {
         module.define_function(id, &mut ctx).map_err(|e| {
             internal(
                 &format!("Cranelift rejected `{}` ({} tier)", p.name, tier.name()),
@@ -208,12 +226,16 @@ pub(crate) fn compile(p: &Program, tier: Tier) -> Result<(JITModule, KernelFn), 
     }
 }
 
-/// The CLIF of `p`'s kernel as translated, before Cranelift's optimiser rewrites it
-/// (the same for both tiers).
+/// The CLIF of `p`'s optimised kernel as translated, before Cranelift lowers it.
 pub fn clif(p: &Program) -> Result<String, InternalError> {
-    let mut module = new_module(Tier::Optimised)?;
+    clif_tier(p, Tier::Optimised)
+}
+
+/// The CLIF of `p`'s kernel at `tier`.
+pub fn clif_tier(p: &Program, tier: Tier) -> Result<String, InternalError> {
+    let mut module = new_module(tier)?;
     let mut ctx = module.make_context();
-    let result = build(&mut module, &mut ctx, p).map(|_| ctx.func.display().to_string());
+    let result = build(&mut module, &mut ctx, p, tier).map(|_| ctx.func.display().to_string());
     discard(module);
     result
 }
@@ -229,7 +251,7 @@ pub fn disasm_tier(p: &Program, tier: Tier) -> Result<String, InternalError> {
     let mut module = new_module(tier)?;
     let mut ctx = module.make_context();
     ctx.set_disasm(true);
-    let result = build(&mut module, &mut ctx, p).and_then(|id| {
+    let result = build(&mut module, &mut ctx, p, tier).and_then(|id| {
         module
             .define_function(id, &mut ctx)
             .map_err(|e| internal("defining", format!("{e:?}")))?;

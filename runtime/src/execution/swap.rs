@@ -8,13 +8,13 @@
 //! thread only ever `try_recv`s). A failed compile comes back as rendered
 //! diagnostic text for the off-cycle side to show.
 //!
-//! **Two tiers.** A law a swap waits for is compiled at [`Tier::Quick`] (about
+//! **Two tiers.** A law a swap waits for is compiled at [`Tier::Quick`] (well under
 //! half the compile time) and sent as [`Outcome::Ready`] at once; the worker
 //! then compiles the same program at [`Tier::Optimised`] and sends it as an
 //! [`Outcome::Upgrade`], which Execution puts in place of the quick kernel
 //! wherever the law is (staged, running or blending out), keeping its buffers
-//! and state. Both tiers translate the same CLIF, so the upgrade never changes
-//! an output bit. A quick law built elsewhere ([`build_tier`]) carries its
+//! and state. Both tiers compute the same operations in the same order, so the
+//! upgrade never changes an output bit. A quick law built elsewhere ([`build_tier`]) carries its
 //! program, and the servo level asks the worker for its upgrade
 //! ([`Job::Optimise`]) when it is staged.
 
@@ -26,6 +26,7 @@ use servolaw_compiler::pipeline::{compile, Options, Sources};
 use servolaw_compiler::{Backend, Executable, Tier};
 use servolaw_lang::ast::SpaceSpec;
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::sync::OnceLock;
 use std::thread::JoinHandle;
 
 /// Jobs and outcomes each channel holds before senders must wait (or, on the
@@ -153,7 +154,7 @@ fn build_at(
     tier: Tier,
 ) -> Result<(Loaded, Program), String> {
     let law_name = LawName::new(name).map_err(|e| format!("law `{name}`: {e}"))?;
-    let sources = Sources::new(name, text, servolaw_stdlib::SOURCES);
+    let sources = law_sources(name, text);
     let mut options = Options::default();
     options.sizes.insert("n".to_string(), cfg.feed.n);
     let compiled = compile(&sources, &options)
@@ -182,10 +183,20 @@ fn optimise(cfg: &BuildConfig, law: LawName, program: &Program) -> Result<Box<Ex
         .map_err(|e| format!("law `{law}`: optimised tier failed ({e}); the quick kernel goes on"))
 }
 
+/// Sources for law `text` (named `name`) beside the standard library. The library is
+/// parsed once per process and its parse shared by every compile after that, so a hot
+/// swap does not parse it again. Off the cycle thread, like every compile.
+pub fn law_sources(name: &str, text: &str) -> Sources {
+    static STDLIB: OnceLock<Sources> = OnceLock::new();
+    STDLIB
+        .get_or_init(|| Sources::new("stdlib", "", servolaw_stdlib::SOURCES))
+        .with_law(name, text)
+}
+
 /// The feedback space a law text declares, if it checks (used to size the
 /// servo level before its first law is compiled).
 pub fn probe_space(text: &str, n: usize) -> Option<FeedSpace> {
-    let sources = Sources::new("probe", text, servolaw_stdlib::SOURCES);
+    let sources = law_sources("probe", text);
     let mut options = Options::default();
     options.sizes.insert("n".to_string(), n);
     let checked = servolaw_lang::check(&sources.map, sources.law, &sources.library, &options);

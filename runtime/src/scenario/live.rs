@@ -39,7 +39,7 @@ use crate::interfaces::{Cz, LawName, OpAlgorithm, OperatorCommand, Source};
 use crate::servo::{Backend, ServoConfig, ServoLevel};
 use crate::status::Status;
 use crate::world_model::Robot;
-use servolaw_compiler::pipeline::{compile, Compiled, Options, Sources};
+use servolaw_compiler::pipeline::{compile, Compiled, Options};
 use servolaw_lang::ast::SpaceSpec;
 
 pub use super::run::SWAP_AHEAD;
@@ -334,7 +334,7 @@ pub(super) fn start(sc: &Scenario, opts: &RunOptions, mode: Mode) -> Result<Loop
 
 /// A law compiled here for its op report, its space and its `L` parameter.
 fn compile_law(name: &str, text: &str, n: usize) -> Result<Compiled, String> {
-    let src = Sources::new(name, text, servolaw_stdlib::SOURCES);
+    let src = crate::execution::swap::law_sources(name, text);
     let mut opts = Options::default();
     opts.sizes.insert("n".into(), n);
     compile(&src, &opts).map_err(|d| {
