@@ -1,6 +1,6 @@
 //! `servolaw bench --format json`: the keys issue 4 names (`compile_us`, `jit_ns`,
 //! `interp_ns`) and the second tier's (`compile_optimised_us`, `jit_quick_ns`), each
-//! `{median, min, max}` in order; no timing thresholds.
+//! `{median, min, max}` in order; no timing thresholds. And `servolaw clif --tier`.
 
 use serde_json::Value;
 use std::process::Command;
@@ -41,4 +41,38 @@ fn bench_json_has_both_tiers_in_the_stats_shape() {
         );
     }
     assert!(v["interp_over_jit"].as_f64().is_some_and(|r| r > 0.0));
+}
+
+/// `servolaw clif --tier`: the optimised kernel of PID pairs its joints into `f64x2`
+/// instructions, the quick one (which skips pairing) has none; both list machine code.
+#[test]
+fn clif_shows_each_tier() {
+    let law = concat!(env!("CARGO_MANIFEST_DIR"), "/algorithms/pid.law");
+    let clif = |tier: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_servolaw"))
+            .args(["clif", law, "--asm", "--tier", tier])
+            .output()
+            .expect("runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).expect("UTF-8")
+    };
+    let (quick, optimised) = (clif("quick"), clif("optimised"));
+    assert!(optimised.contains("f64x2"), "{optimised}");
+    assert!(!quick.contains("f64x2"), "{quick}");
+    for listing in [&quick, &optimised] {
+        assert!(
+            listing.contains("retq") || listing.contains("ret"),
+            "{listing}"
+        );
+    }
+    let bad = Command::new(env!("CARGO_BIN_EXE_servolaw"))
+        .args(["clif", law, "--tier", "fastest"])
+        .output()
+        .expect("runs");
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("quick"));
 }

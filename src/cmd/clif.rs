@@ -1,8 +1,8 @@
-//! `servolaw clif FILE [--dof N] [--size K=V]... [--asm]`: the Cranelift IR of a law's
-//! kernel, and with `--asm` the machine code listing.
+//! `servolaw clif FILE [--dof N] [--size K=V]... [--asm] [--tier quick|optimised]`: the
+//! Cranelift IR of a law's kernel, and with `--asm` the machine code listing.
 
 use super::common::{compile_file, SizeArgs};
-use servolaw_compiler::jit;
+use servolaw_compiler::{jit, Tier};
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
@@ -13,6 +13,26 @@ pub struct Args {
     /// Also print the register-allocated machine code.
     #[arg(long)]
     pub asm: bool,
+    /// Which kernel: the quick one a swap waits for, or the optimised one that
+    /// replaces it.
+    #[arg(long, value_enum, default_value_t = TierArg::Optimised)]
+    pub tier: TierArg,
+}
+
+/// [`Tier`] as a command-line value.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum TierArg {
+    Quick,
+    Optimised,
+}
+
+impl From<TierArg> for Tier {
+    fn from(t: TierArg) -> Tier {
+        match t {
+            TierArg::Quick => Tier::Quick,
+            TierArg::Optimised => Tier::Optimised,
+        }
+    }
 }
 
 pub fn run(args: Args) -> ExitCode {
@@ -21,10 +41,11 @@ pub fn run(args: Args) -> ExitCode {
         Err(code) => return code,
     };
     let p = &compiled.program;
+    let tier = Tier::from(args.tier);
     let text = if args.asm {
-        jit::clif(p).and_then(|c| jit::disasm(p).map(|a| format!("{c}\n{a}")))
+        jit::clif_tier(p, tier).and_then(|c| jit::disasm_tier(p, tier).map(|a| format!("{c}\n{a}")))
     } else {
-        jit::clif(p)
+        jit::clif_tier(p, tier)
     };
     match text {
         Ok(t) => {
