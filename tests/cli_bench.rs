@@ -5,14 +5,10 @@
 use serde_json::Value;
 use std::process::Command;
 
-#[test]
-fn bench_json_has_both_tiers_in_the_stats_shape() {
-    let law = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/algorithms/computed_torque.law"
-    );
+/// Runs `servolaw ARGS`, which must succeed; its standard output.
+fn servolaw_ok(args: &[&str]) -> Vec<u8> {
     let out = Command::new(env!("CARGO_BIN_EXE_servolaw"))
-        .args(["bench", law, "--compiles", "3", "--format", "json"])
+        .args(args)
         .output()
         .expect("runs");
     assert!(
@@ -20,7 +16,17 @@ fn bench_json_has_both_tiers_in_the_stats_shape() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let v: Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    out.stdout
+}
+
+#[test]
+fn bench_json_has_both_tiers_in_the_stats_shape() {
+    let law = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/algorithms/computed_torque.law"
+    );
+    let out = servolaw_ok(&["bench", law, "--compiles", "3", "--format", "json"]);
+    let v: Value = serde_json::from_slice(&out).expect("JSON");
     assert_eq!(v["law"], "computed_torque");
     for key in [
         "compile_us",
@@ -49,16 +55,7 @@ fn bench_json_has_both_tiers_in_the_stats_shape() {
 fn clif_shows_each_tier() {
     let law = concat!(env!("CARGO_MANIFEST_DIR"), "/algorithms/pid.law");
     let clif = |tier: &str| {
-        let out = Command::new(env!("CARGO_BIN_EXE_servolaw"))
-            .args(["clif", law, "--asm", "--tier", tier])
-            .output()
-            .expect("runs");
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        String::from_utf8(out.stdout).expect("UTF-8")
+        String::from_utf8(servolaw_ok(&["clif", law, "--asm", "--tier", tier])).expect("UTF-8")
     };
     let (quick, optimised) = (clif("quick"), clif("optimised"));
     assert!(optimised.contains("f64x2"), "{optimised}");

@@ -8,12 +8,31 @@
 #[path = "servo_util.rs"]
 mod util;
 
+use servolaw_runtime::servo::ServoLevel;
+use servolaw_runtime::sim::Plant;
 use servolaw_runtime::world_model::feed::Sample;
 use util::*;
 
 #[path = "support/counting_alloc.rs"]
 mod counting_alloc;
 use counting_alloc::allocations;
+
+/// One closed-loop cycle at cycle `k`; returns the allocations made inside `step`.
+fn counted_cycle(s: &mut ServoLevel, p: &mut Plant, k: u64) -> u64 {
+    let t = k as f64 * s.period();
+    let (q, qd, w) = sample(p);
+    let smp = Sample {
+        q: &q,
+        qd: &qd,
+        wrench: w,
+        tau_theta: None,
+        fresh: true,
+    };
+    let mut tau = [0.0; 7];
+    let n = allocations(|| tau.copy_from_slice(&s.step(t, &smp).tau));
+    p.step(&tau, s.period()).expect("plant");
+    n
+}
 
 /// Runs 2000 closed-loop cycles of `law` and counts allocations inside `step`.
 fn count_steps(law_name: &str, world: bool) -> u64 {
@@ -43,21 +62,10 @@ fn count_steps_with(
         } else {
             feed_points(&mut s, law_name, k);
         }
-        let t = k as f64 * s.period();
-        let (q, qd, w) = sample(&p);
-        let smp = Sample {
-            q: &q,
-            qd: &qd,
-            wrench: w,
-            tau_theta: None,
-            fresh: true,
-        };
-        let mut tau = [0.0; 7];
-        let n = allocations(|| tau.copy_from_slice(&s.step(t, &smp).tau));
+        let n = counted_cycle(&mut s, &mut p, k);
         if k >= 2 {
             total += n;
         }
-        p.step(&tau, s.period()).expect("plant");
     }
     total
 }
@@ -120,21 +128,10 @@ fn alloc_free_cycles_through_a_swap_and_its_upgrade() {
             // Lets the worker run on a loaded machine; not inside the count.
             std::thread::sleep(std::time::Duration::from_micros(200));
         }
-        let t = k as f64 * s.period();
-        let (q, qd, w) = sample(&p);
-        let smp = Sample {
-            q: &q,
-            qd: &qd,
-            wrench: w,
-            tau_theta: None,
-            fresh: true,
-        };
-        let mut tau = [0.0; 7];
-        total += allocations(|| tau.copy_from_slice(&s.step(t, &smp).tau));
+        total += counted_cycle(&mut s, &mut p, k);
         if k >= 100 && upgraded_by.is_none() && !s.upgrade_pending() {
             upgraded_by = Some(k);
         }
-        p.step(&tau, s.period()).expect("plant");
         k += 1;
     }
     assert_eq!(total, 0);
