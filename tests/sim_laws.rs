@@ -50,6 +50,13 @@ fn motor_space_tracks_with_the_motor_feedforward_and_not_without() {
     let with = go(&sc, None);
     let rms = with.summary.tracking.joint_rms_rad.unwrap();
     assert!(rms < 1e-3, "motor space with v: rms {rms} rad");
+    // The command is the motor voltage, and the summary says so.
+    assert_eq!(with.summary.command_unit, "V");
+    assert!(
+        with.summary.to_text().contains(" V/cycle"),
+        "{}",
+        with.summary.to_text()
+    );
     let text = shipped("motor_space")
         .replace("    model    v : vec[n];\n", "")
         .replace("u = Kp * e + v + lead_lag", "u = Kp * e + lead_lag");
@@ -70,6 +77,7 @@ fn motor_space_tracks_with_the_motor_feedforward_and_not_without() {
 fn computed_torque_cartesian_tracks_the_path_and_beats_dropping_jdot() {
     let sc = load("cartesian_tracking").unwrap();
     let ct = go(&sc, Some("computed_torque_cartesian".into()));
+    assert_eq!(ct.summary.command_unit, "N m");
     let rms = ct.summary.tracking.cart_rms_m.unwrap();
     let max = ct.summary.tracking.cart_max_m.unwrap();
     assert!(rms < 0.05e-3 && max < 0.1e-3, "rms {rms} m, max {max} m");

@@ -29,6 +29,7 @@ use crate::interfaces::{LawName, OperatorData};
 use crate::servo::{Event, ServoLevel};
 use crate::sim::{Plant, Push};
 use crate::status::Status;
+use crate::world_model::feed::FeedSpace;
 use crate::world_model::feed::Sample;
 use crate::world_model::Robot;
 
@@ -707,6 +708,10 @@ impl Loop {
             cycles,
             tracking,
             torque,
+            command_unit: match self.servo.build_config().space {
+                FeedSpace::Motor => "V",
+                FeedSpace::Joint | FeedSpace::World => "N m",
+            },
             force,
             status_counts,
             events: self.records.clone(),

@@ -93,8 +93,10 @@ pub struct Summary {
     pub cycles: u64,
     /// Tracking errors.
     pub tracking: Tracking,
-    /// Torque numbers.
+    /// Torque numbers (volts for a motor-space law, whose command is the motor voltage).
     pub torque: Torque,
+    /// The unit of the law's command: `N m`, or `V` for a motor-space law.
+    pub command_unit: &'static str,
     /// Force regulation, where a force is regulated.
     pub force: Option<ForceStats>,
     /// Cycles per reported status.
@@ -250,8 +252,10 @@ impl Summary {
         );
         let _ = writeln!(
             s,
-            "torque     max |τ| {:.2} N m  max step {:.3} N m/cycle",
-            self.torque.max_abs, self.torque.max_step
+            "command    max |u| {:.2} {u}  max step {:.3} {u}/cycle",
+            self.torque.max_abs,
+            self.torque.max_step,
+            u = self.command_unit
         );
         if let Some(f) = &self.force {
             let _ = writeln!(
@@ -272,8 +276,8 @@ impl Summary {
         for w in &self.swaps {
             let _ = writeln!(
                 s,
-                "swap       t={:.3} s  {} → {}  bump {:.4} N m",
-                w.t, w.from, w.to, w.bump
+                "swap       t={:.3} s  {} → {}  bump {:.4} {}",
+                w.t, w.from, w.to, w.bump, self.command_unit
             );
         }
         for e in &self.events {
