@@ -60,6 +60,17 @@ impl Limits {
         clamped
     }
 
+    /// True when `tau` is over a torque limit on a joint where `running` (the raw
+    /// command of the law already in charge, the same cycle) is within it. A law
+    /// staged to replace one that saturates may saturate on the same joints: the
+    /// guard clamps both alike, so only a new excess counts against it.
+    pub fn over_where_within(&self, tau: &[f64], running: &[f64]) -> bool {
+        tau.iter()
+            .zip(running.iter())
+            .zip(self.torque.iter())
+            .any(|((t, r), l)| t.abs() > l.abs() && r.abs() <= l.abs())
+    }
+
     /// True when every |tau_i| is within its torque limit.
     pub fn within(&self, tau: &[f64]) -> bool {
         tau.iter()

@@ -8,9 +8,11 @@
 //! - [`swap`]: the compile worker thread, off the cycle.
 //!
 //! **Hot swap.** A compiled and bound law arrives as a [`Loaded`] and is
-//! *staged* for a cycle. Until then it runs in shadow on the live inputs
-//! (its outputs must be finite and within the torque limits for
-//! `admission_cycles` cycles). At the planned cycle exactly it takes over:
+//! *staged* for a cycle. Until then it runs in shadow on the live inputs, after
+//! the running law each cycle (for `admission_cycles` cycles its outputs must be
+//! finite, and within the torque limits on every joint where the running law's
+//! own raw output is: a law replacing one that saturates may saturate on the same
+//! joints, which the guard clamps alike). At the planned cycle exactly it takes over:
 //! its state is reset to its initial value, state variables whose name and
 //! size match the old law's are carried over, and the output is **blended**
 //! linearly from the old law's to the new one's over `blend_cycles` cycles
@@ -297,7 +299,8 @@ pub struct SwapEvent {
 pub enum RejectReason {
     /// Its shadow output was not finite (or its kernel faulted).
     NonFinite,
-    /// Its shadow output exceeded the torque limits.
+    /// Its shadow output exceeded a torque limit on a joint where the running law's
+    /// did not.
     OverLimit,
     /// It had not passed admission by the planned cycle.
     Late,
@@ -479,8 +482,8 @@ impl Execution {
         if let Gate::Fault(r) = gate {
             self.fault.get_or_insert(r);
         }
-        let (swapped_from, rejected) = match gate {
-            Gate::Run if self.fault.is_none() => self.admit(cycle, src),
+        let (swapped_from, mut rejected) = match gate {
+            Gate::Run if self.fault.is_none() => self.admit(cycle),
             _ => (None, None),
         };
         let mut saturated = false;
@@ -488,6 +491,9 @@ impl Execution {
             match self.compute(src) {
                 Ok(()) => saturated = self.cfg.limits.saturate(&mut self.tau, &self.prev),
                 Err(f) => self.fault = Some(f.reason()),
+            }
+            if self.fault.is_none() && swapped_from.is_none() {
+                rejected = rejected.or_else(|| self.shadow(cycle, src));
             }
         }
         if self.fault.is_some() || gate != Gate::Run {
@@ -515,9 +521,10 @@ impl Execution {
         }
     }
 
-    /// Shadow-runs the candidate, or lets it take over at its cycle. Returns
-    /// the old law's name and the carried state count on a swap.
-    fn admit(&mut self, cycle: u64, src: &Sources) -> (Option<(LawName, u32)>, Option<Rejection>) {
+    /// Lets the candidate take over at its cycle if it passed its shadow runs
+    /// (see [`Execution::shadow`]), or rejects it as late. Returns the old law's
+    /// name and the carried state count on a swap.
+    fn admit(&mut self, cycle: u64) -> (Option<(LawName, u32)>, Option<Rejection>) {
         let Some(c) = self.candidate.as_mut() else {
             return (None, None);
         };
@@ -526,17 +533,10 @@ impl Execution {
             Some(RejectReason::Late)
         } else if cycle == c.at_cycle {
             None
-        } else if c.passed >= need {
-            return (None, None);
         } else {
-            match c.law.run(src) {
-                Err(_) => Some(RejectReason::NonFinite),
-                Ok(()) if !self.cfg.limits.within(c.law.command()) => Some(RejectReason::OverLimit),
-                Ok(()) => {
-                    c.passed += 1;
-                    return (None, None);
-                }
-            }
+            // Before the takeover cycle: the shadow run comes after the running
+            // law's, in `shadow`.
+            return (None, None);
         };
         let Some(c) = self.candidate.take() else {
             return (None, None);
@@ -563,6 +563,40 @@ impl Execution {
             self.retire(old);
         }
         (Some((from, carried)), None)
+    }
+
+    /// Runs a staged law in the shadow of the running one, before its takeover cycle
+    /// and after the running law computed this cycle, so that its command can be held
+    /// against the running law's raw command on the same inputs. Refuses it for a
+    /// non-finite output, or for going over a torque limit on a joint where the
+    /// running law stays within it.
+    fn shadow(&mut self, cycle: u64, src: &Sources) -> Option<Rejection> {
+        let c = self.candidate.as_mut()?;
+        if cycle >= c.at_cycle || c.passed >= self.cfg.admission_cycles {
+            return None;
+        }
+        let why = match c.law.run(src) {
+            Err(_) => RejectReason::NonFinite,
+            Ok(())
+                if self
+                    .cfg
+                    .limits
+                    .over_where_within(c.law.command(), self.current.command()) =>
+            {
+                RejectReason::OverLimit
+            }
+            Ok(()) => {
+                c.passed += 1;
+                return None;
+            }
+        };
+        let c = self.candidate.take()?;
+        let r = Rejection {
+            law: c.law.name,
+            why,
+        };
+        self.retire(c.law);
+        Some(r)
     }
 
     /// Runs the current law (and the old one while blending) into `tau`.
