@@ -15,8 +15,9 @@
 //! - **outputs** (write-only): every `out` port.
 //!
 //! A port's words are stored in the order of [`servolaw_lang::types::Shape::words`]:
-//! vectors in order, dense matrices row-major, a `diag` as its diagonal, a `blockdiag`
-//! block after block, each block row-major.
+//! vectors in order, dense matrices column-major (word `c * rows + r` holds entry
+//! (r, c), as nalgebra and LAPACK store them), a `diag` as its diagonal, a `blockdiag`
+//! block after block, each block column-major.
 //!
 //! # Semantics
 //!

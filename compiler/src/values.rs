@@ -17,13 +17,13 @@ pub fn words_from_json(shape: &Shape, v: &Json) -> Result<Vec<f64>, String> {
     match shape {
         Shape::Scalar => Err(expected()),
         Shape::Vec { len } | Shape::Diag { len } => flat(v, *len).ok_or_else(expected),
-        Shape::Mat { rows, cols } => rows_of(v, *rows, *cols).ok_or_else(expected),
+        Shape::Mat { rows, cols } => columns_of(v, *rows, *cols).ok_or_else(expected),
         Shape::BlockDiag { blocks } => {
             let list = v.as_array().filter(|l| l.len() == blocks.len());
             let list = list.ok_or_else(expected)?;
             let mut out = Vec::with_capacity(shape.words());
             for (b, block) in blocks.iter().zip(list) {
-                out.extend(rows_of(block, *b, *b).ok_or_else(expected)?);
+                out.extend(columns_of(block, *b, *b).ok_or_else(expected)?);
             }
             Ok(out)
         }
@@ -42,11 +42,16 @@ pub fn words_to_json(shape: &Shape, words: &[f64]) -> Json {
         }
     };
     let list = |w: &[f64]| Json::Array(w.iter().map(|x| num(*x)).collect());
-    let rows = |w: &[f64], cols: usize| Json::Array(w.chunks(cols.max(1)).map(list).collect());
+    // Stored words are column-major (word `c * rows + r` is entry (r, c)); JSON lists rows.
+    let rows = |w: &[f64], rows: usize| {
+        let cols = w.len() / rows.max(1);
+        let row = |r: usize| Json::Array((0..cols).map(|c| num(w[c * rows + r])).collect());
+        Json::Array((0..rows).map(row).collect())
+    };
     match shape {
         Shape::Scalar => words.first().map(|x| num(*x)).unwrap_or(Json::Null),
         Shape::Vec { .. } | Shape::Diag { .. } => list(words),
-        Shape::Mat { cols, .. } => rows(words, *cols),
+        Shape::Mat { rows: r, cols } => rows(&words[..(r * cols).min(words.len())], *r),
         Shape::BlockDiag { blocks } => {
             let mut out = Vec::new();
             let mut at = 0;
@@ -88,13 +93,18 @@ fn flat(v: &Json, len: usize) -> Option<Vec<f64>> {
     list.iter().map(number).collect()
 }
 
-fn rows_of(v: &Json, rows: usize, cols: usize) -> Option<Vec<f64>> {
+/// A list of `rows` rows of `cols` numbers, as stored words: column-major.
+fn columns_of(v: &Json, rows: usize, cols: usize) -> Option<Vec<f64>> {
     let list = v.as_array().filter(|l| l.len() == rows)?;
-    let mut out = Vec::with_capacity(rows * cols);
-    for row in list {
-        out.extend(flat(row, cols)?);
-    }
-    Some(out)
+    let entries = list
+        .iter()
+        .map(|row| flat(row, cols))
+        .collect::<Option<Vec<_>>>()?;
+    Some(
+        (0..cols)
+            .flat_map(|c| entries.iter().map(move |row| row[c]))
+            .collect(),
+    )
 }
 
 #[cfg(test)]
@@ -107,7 +117,8 @@ mod tests {
         let shape = Shape::BlockDiag { blocks: vec![1, 2] };
         let v = json!([[[1.0]], [[2.0, 3.0], [4.0, "NaN"]]]);
         let w = words_from_json(&shape, &v).unwrap();
-        assert_eq!(&w[..4], &[1.0, 2.0, 3.0, 4.0]);
+        // Each block column-major: [[2, 3], [4, NaN]] is stored 2, 4, 3, NaN.
+        assert_eq!(&w[..4], &[1.0, 2.0, 4.0, 3.0]);
         assert!(w[4].is_nan());
         assert_eq!(words_to_json(&shape, &w), v);
         let bad = words_from_json(&Shape::Vec { len: 3 }, &json!([1, 2]));
@@ -116,5 +127,15 @@ mod tests {
             words_from_json(&Shape::Diag { len: 2 }, &json!(2.5)).unwrap(),
             vec![2.5, 2.5]
         );
+    }
+
+    #[test]
+    fn a_dense_matrix_is_listed_by_rows_and_stored_by_columns() {
+        let shape = Shape::Mat { rows: 2, cols: 3 };
+        let v = json!([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+        let w = words_from_json(&shape, &v).unwrap();
+        assert_eq!(w, vec![1.0, 4.0, 2.0, 5.0, 3.0, 6.0]);
+        assert_eq!(words_to_json(&shape, &w), v);
+        assert!(words_from_json(&shape, &json!([[1.0, 2.0], [3.0, 4.0]])).is_err());
     }
 }

@@ -152,3 +152,34 @@ fn operational_space_does_not_fit_half_a_millisecond_on_the_mc68020() {
     let roomy = text.replace("budget 400 flops;", "budget 0.7 ms on mc68020;");
     assert!(compile(&Sources::new("os.law", &roomy, &[]), &Options::default()).is_ok());
 }
+
+/// A matrix is written row by row in the text and crosses the ABI column-major: the
+/// initial state and the `M` input are stored by columns, and both products use the
+/// entries the text and the caller meant.
+#[test]
+fn matrices_are_written_by_rows_and_stored_by_columns() {
+    let c = compile_text(
+        "law m { space joint; rate 1 kHz;
+           feedback z : vec[n]; model M : mat[n, n]; out tau_act : vec[n];
+           param A : mat[2, 2] = [1, 2; 3, 4];
+           state W : mat[2, 2] = [5, 6; 7, 8];
+           W = W;
+           tau_act = A * z + W * z + M * z; }",
+        2,
+    );
+    let mut exe = Executable::new(&c.program, Backend::Jit).unwrap();
+    let layout = exe.layout().clone();
+    assert_eq!(layout.state_init, vec![5.0, 7.0, 6.0, 8.0]);
+    let mut input = vec![0.0; layout.input_len as usize];
+    let z = layout.input("z").unwrap().offset as usize;
+    let m = layout.input("M").unwrap().offset as usize;
+    input[z..z + 2].copy_from_slice(&[1.0, 10.0]);
+    // M = [100, 200; 300, 400], by columns.
+    input[m..m + 4].copy_from_slice(&[100.0, 300.0, 200.0, 400.0]);
+    let mut state = layout.state_init.clone();
+    let mut out = vec![0.0; 2];
+    exe.eval(&input, &mut state, &mut out).unwrap();
+    let row0 = (1.0 + 20.0) + (5.0 + 60.0) + (100.0 + 2000.0);
+    let row1 = (3.0 + 40.0) + (7.0 + 80.0) + (300.0 + 4000.0);
+    assert_eq!(out, vec![row0, row1]);
+}

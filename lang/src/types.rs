@@ -11,7 +11,8 @@ pub enum Shape {
     Vec {
         len: usize,
     },
-    /// A dense `rows × cols` matrix, stored row-major.
+    /// A dense `rows × cols` matrix, stored column-major: word `c * rows + r` holds
+    /// entry (r, c), as in nalgebra and LAPACK.
     Mat {
         rows: usize,
         cols: usize,
@@ -20,7 +21,7 @@ pub enum Shape {
     Diag {
         len: usize,
     },
-    /// Square blocks along the diagonal, stored block after block, each row-major.
+    /// Square blocks along the diagonal, stored block after block, each column-major.
     BlockDiag {
         blocks: Vec<usize>,
     },

@@ -7,7 +7,7 @@
 //! law also checks the two backends against each other.
 //!
 //! The buffer word order of structured shapes is written out here from the layout rules
-//! (row-major matrices, diagonals, blocks one after another) rather than taken from the
+//! (column-major matrices, diagonals, blocks one after another) rather than taken from the
 //! compiler, so a mistake in either shows up as a disagreement.
 
 #![allow(dead_code)]
@@ -72,8 +72,8 @@ pub fn word_positions(shape: &Shape) -> Vec<(usize, usize)> {
         Shape::Vec { len } => (0..*len).map(|i| (i, 0)).collect(),
         Shape::Mat { rows, cols } => {
             let mut v = Vec::new();
-            for r in 0..*rows {
-                for c in 0..*cols {
+            for c in 0..*cols {
+                for r in 0..*rows {
                     v.push((r, c));
                 }
             }
@@ -84,8 +84,8 @@ pub fn word_positions(shape: &Shape) -> Vec<(usize, usize)> {
             let mut v = Vec::new();
             let mut base = 0;
             for &b in blocks {
-                for r in 0..b {
-                    for c in 0..b {
+                for c in 0..b {
+                    for r in 0..b {
                         v.push((base + r, base + c));
                     }
                 }

@@ -53,15 +53,15 @@ fn vecn<const N: usize>(l: &Layout, b: &[f64], name: &str) -> SVector<f64, N> {
 }
 
 fn matn<const R: usize, const C: usize>(l: &Layout, b: &[f64], name: &str) -> SMatrix<f64, R, C> {
-    SMatrix::from_row_slice(slot(l, b, name))
+    SMatrix::from_column_slice(slot(l, b, name))
 }
 
 /// A block-diagonal selection matrix as its two 3×3 blocks.
 fn blocks(l: &Layout, b: &[f64], name: &str) -> (Matrix3<f64>, Matrix3<f64>) {
     let w = slot(l, b, name);
     (
-        Matrix3::from_row_slice(&w[..9]),
-        Matrix3::from_row_slice(&w[9..]),
+        Matrix3::from_column_slice(&w[..9]),
+        Matrix3::from_column_slice(&w[9..]),
     )
 }
 

@@ -45,16 +45,18 @@ pub fn positions(shape: &Shape) -> Vec<(usize, usize)> {
     match shape {
         Shape::Scalar => vec![(0, 0)],
         Shape::Vec { len } => (0..*len).map(|i| (i, 0)).collect(),
-        Shape::Mat { rows, cols } => (0..*rows)
-            .flat_map(|r| (0..*cols).map(move |c| (r, c)))
+        // Column-major, as nalgebra and LAPACK store a matrix: word `c * rows + r`
+        // holds entry (r, c), so neighbouring rows of a column are neighbouring words.
+        Shape::Mat { rows, cols } => (0..*cols)
+            .flat_map(|c| (0..*rows).map(move |r| (r, c)))
             .collect(),
         Shape::Diag { len } => (0..*len).map(|i| (i, i)).collect(),
         Shape::BlockDiag { blocks } => {
             let mut out = Vec::new();
             let mut o = 0;
             for &b in blocks {
-                for r in 0..b {
-                    for c in 0..b {
+                for c in 0..b {
+                    for r in 0..b {
                         out.push((o + r, o + c));
                     }
                 }

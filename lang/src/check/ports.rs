@@ -233,7 +233,14 @@ impl Cx<'_> {
                     );
                     return None;
                 }
-                flat
+                match ty.shape {
+                    // The text lists a matrix row by row; the layout is column-major.
+                    Shape::Mat { rows: r, cols: c } => (0..c)
+                        .flat_map(|j| (0..r).map(move |i| (i, j)))
+                        .map(|(i, j)| flat[i * c + j])
+                        .collect(),
+                    _ => flat,
+                }
             }
             None => {
                 self.error(

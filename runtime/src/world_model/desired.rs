@@ -94,7 +94,7 @@ impl DesiredTerms {
     }
 
     /// v for motor-space desired values `d` into `out` (n words), with the joint
-    /// inertia M (n×n, row-major) and gravity `g` of the last model update.
+    /// inertia M (n×n, column-major; only its diagonal is read) and gravity `g` of the last model update.
     pub fn motor_feedforward(&self, d: &Desired, m: &[f64], g: &[f64], out: &mut [f64]) {
         let n = out.len();
         let Some(motors) = &self.motors else {

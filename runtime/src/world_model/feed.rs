@@ -25,7 +25,8 @@
 //!   sample): M, b, g, J, J̇q̇ and, when a bound law needs them, Λ, μ,
 //!   p, τ_cent,x = b − JᵀΛJ̇θ̇, the obstacle-avoidance torque τ_avd = Σ JᵀΛf*
 //!   ([`Feed::set_obstacles`]) and the pseudo-inverse J* = Jᵀ(JJᵀ)⁻¹ — all terms of one update from
-//!   the same joint sample. Matrices are stored row-major. A singular Λ or JJᵀ
+//!   the same joint sample. Matrices are stored column-major
+//!   (word `c * rows + r` holds entry (r, c), as nalgebra stores them). A singular Λ or JJᵀ
 //!   writes NaN into the terms that depend on it, which Execution's guard turns
 //!   into a `ServoError` for exactly the laws that use them.
 //!
@@ -466,15 +467,16 @@ impl Feed {
                 }
             }
         };
-        put(words, ModelTerm::J, &mut |i| t.j[(i / l.n, i % l.n)]);
-        put(words, ModelTerm::M, &mut |i| t.m[(i / l.n, i % l.n)]);
+        // Matrices are column-major: word i of an r-row matrix is entry (i % r, i / r).
+        put(words, ModelTerm::J, &mut |i| t.j[(i % 6, i / 6)]);
+        put(words, ModelTerm::M, &mut |i| t.m[(i % l.n, i / l.n)]);
         put(words, ModelTerm::B, &mut |i| t.b[i]);
         put(words, ModelTerm::G, &mut |i| t.g[i]);
         put(words, ModelTerm::JdotQd, &mut |i| t.djdt_qd[i]);
         match &t.task {
             Some(task) => {
                 put(words, ModelTerm::Lambda, &mut |i| {
-                    task.lambda[(i / 6, i % 6)]
+                    task.lambda[(i % 6, i / 6)]
                 });
                 put(words, ModelTerm::Mu, &mut |i| task.mu[i]);
                 put(words, ModelTerm::P, &mut |i| task.p[i]);
@@ -499,7 +501,7 @@ impl Feed {
         }
         if self.wants.pinv {
             match self.dynamics.pseudo_inverse() {
-                Ok((jstar, _)) => put(words, ModelTerm::Jinv, &mut |i| jstar[(i / 6, i % 6)]),
+                Ok((jstar, _)) => put(words, ModelTerm::Jinv, &mut |i| jstar[(i % l.n, i / l.n)]),
                 Err(_) => put(words, ModelTerm::Jinv, &mut |_| f64::NAN),
             }
         }
@@ -604,7 +606,7 @@ impl Feed {
         let j = self.model.get(l.term(ModelTerm::J)).unwrap_or(&[]);
         for (c, out) in fz.iter_mut().enumerate() {
             *out = (0..6)
-                .map(|r| j.get(r * n + c).copied().unwrap_or(0.0) * s.wrench[r])
+                .map(|r| j.get(c * 6 + r).copied().unwrap_or(0.0) * s.wrench[r])
                 .sum();
         }
     }
