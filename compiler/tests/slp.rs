@@ -1,7 +1,7 @@
 //! The JIT's two-lane packing ([`servolaw_compiler::jit::slp`]) against the reference
 //! interpreter: random programs shaped like lowered vector and matrix code — adjacent
 //! and strided input words, elementwise chains, swapped and broadcast lanes,
-//! row-major and transposed matrix–vector products, state read at the top and written
+//! matrix–vector products whose rows are neighbouring words or strided, state read at the top and written
 //! at the bottom, outputs stored in any order — fed NaN, infinities, signed zeros and
 //! subnormals. The JIT must agree bit for bit (any NaN equals any NaN), and the plans
 //! must really use every kind of operand, or the test would prove nothing.
@@ -119,7 +119,8 @@ fn vector_step(rng: &mut impl Rng, b: &mut B, vecs: &[Vec<Value>], n: usize) -> 
     }
 }
 
-/// `A x` for a row-major n×n input matrix, or `Aᵀ x`, each row summed left to right.
+/// `A x` for an n×n input matrix whose rows are neighbouring words, or `Aᵀ x`, each row
+/// summed left to right.
 fn matvec(rng: &mut impl Rng, b: &mut B, x: &[Value], n: usize) -> Vec<Value> {
     let base = rng.random_range(0..INPUTS - (n * n) as u32);
     let transposed = rng.random_bool(0.5);
@@ -225,11 +226,12 @@ fn packed_kernels_agree_with_the_interpreter_on_2000_vector_programs() {
     );
 }
 
-/// `y = A x` for a row-major 4×4 `A` and a packed `x`: the products pair along the
-/// rows (neighbouring words of `A`), the row sums pair across rows, and the kernel
-/// still sums every row left to right, as the interpreter does.
+/// `y = Jᵀ x` for a column-major 4×4 `J` (row i of `Jᵀ` is column i of `J`: words
+/// `4i .. 4i+3`) and a packed `x`: the products pair along the rows (neighbouring
+/// words), the row sums pair across rows, and the kernel still sums every row left to
+/// right, as the interpreter does.
 #[test]
-fn row_major_products_pair_along_rows_and_sum_in_order() {
+fn transposed_products_pair_along_rows_and_sum_in_order() {
     let mut b = B::new(20, 0, 4);
     let x: Vec<Value> = (16..20).map(|k| b.input(k)).collect();
     let two = b.c(2.0);
@@ -269,6 +271,58 @@ fn row_major_products_pair_along_rows_and_sum_in_order() {
     for _ in 0..200 {
         let cycles = vec![random_vec(&mut rng, 20)];
         let k = Kernel::compile(&p).expect("compiles");
+        let (want, got) = (run(&p, None, &cycles, &[]), run(&p, Some(&k), &cycles, &[]));
+        assert!(
+            want.iter().zip(&got).all(|(a, b)| same_all(a, b)),
+            "{want:?} vs {got:?}"
+        );
+    }
+}
+
+/// `y = M x` for a column-major 4×4 `M` (word `4k + i` holds M[i, k]) and a packed `x`:
+/// rows i and i+1 pair across, each pair of products reading two neighbouring words of
+/// `M` (one vector load) and x[k] in both lanes, so no operand is gathered from two
+/// places; every row is still summed left to right, as the interpreter does.
+#[test]
+fn column_major_products_pair_across_rows_without_gathers() {
+    let mut b = B::new(20, 0, 4);
+    let x: Vec<Value> = (16..20).map(|k| b.input(k)).collect();
+    let two = b.c(2.0);
+    let x2: Vec<Value> = x.iter().map(|&w| b.bin(BinaryOp::Mul, w, two)).collect();
+    b.name("x2", x2.clone());
+    let mut rows = Vec::new();
+    for i in 0..4 {
+        let mut acc: Option<Value> = None;
+        for (k, &xk) in x2.iter().enumerate() {
+            let a = b.input(k as u32 * 4 + i);
+            let t = b.bin(BinaryOp::Mul, a, xk);
+            acc = Some(acc.map_or(t, |s| b.bin(BinaryOp::Add, s, t)));
+        }
+        rows.push(acc.expect("four products"));
+    }
+    for (i, &r) in rows.iter().enumerate() {
+        b.out(i as u32, r);
+    }
+    let p = b.finish();
+    let plan = slp::plan(&p);
+    let (l0, l1) = (plan.lane(rows[0]), plan.lane(rows[1]));
+    assert!(
+        matches!((l0, l1), (Some(a), Some(b)) if a.pack == b.pack),
+        "rows 0 and 1 are not one pack:\n{p}"
+    );
+    let mut gathers = 0;
+    for (id, [a, _]) in plan.packs() {
+        for k in 0..p.insts[a.0 as usize].args().count() {
+            if let Some(Operand::Gather(..)) = plan.operand(&p, id, k) {
+                gathers += 1;
+            }
+        }
+    }
+    assert_eq!(gathers, 0, "gathered operands in:\n{p}");
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let k = Kernel::compile(&p).expect("compiles");
+    for _ in 0..200 {
+        let cycles = vec![random_vec(&mut rng, 20)];
         let (want, got) = (run(&p, None, &cycles, &[]), run(&p, Some(&k), &cycles, &[]));
         assert!(
             want.iter().zip(&got).all(|(a, b)| same_all(a, b)),

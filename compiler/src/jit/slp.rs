@@ -17,8 +17,11 @@
 //! inputs are paired before its users look for them; then pairs of stores to
 //! neighbouring words. A seed group's pairs are kept only when they save at least as
 //! much floating-point work as the broadcasts, gathers and lane shuffles they need
-//! ([`Cost`]). Products of a row-major matrix with a paired vector are paired along
-//! the matrix rows rather than across (see `Builder::along_rows`). Finally
+//! ([`Cost`]). Matrices are stored column-major, so in `M x` the entries (i, k) and
+//! (i+1, k) are neighbouring words and rows i, i+1 pair across with one vector load.
+//! Where they are not, as in a transposed product `Jᵀ f` (entry (i, k) of `Jᵀ` is
+//! word `i·6 + k` of J), the products are paired along the matrix rows rather than
+//! across (see `Builder::along_rows`). Finally
 //! [`super::schedule`] decides where each pack is emitted and undoes any that cannot
 //! be emitted in instruction order.
 
@@ -462,9 +465,10 @@ impl<'p> Builder<'p> {
         true
     }
 
-    /// Pairs two row-major matrix–vector products along their rows instead of across.
+    /// Pairs two matrix–vector products along their rows instead of across, when the
+    /// matrix's rows are not neighbouring words (`Jᵀ f` with a column-major `J`).
     ///
-    /// `a = A[i,k]·x[k]` and `b = A[j,k]·x[k]` (rows `i`, `j` of a row-major `A`) could
+    /// `a = A[i,k]·x[k]` and `b = A[j,k]·x[k]` (rows `i`, `j` of a row-major view `A`) could
     /// only be a pack by gathering `A[i,k]` and `A[j,k]`, which are not neighbours.
     /// But `A[i,k]` and `A[i,k±1]` are, and if `x[k]`, `x[k±1]` already form a pack,
     /// then `(a, A[i,k±1]·x[k±1])` and the same for row `j` are packs whose operands
