@@ -315,3 +315,50 @@ fn tau_cent_x_is_the_notes_cartesian_centrifugal_term() {
         );
     }
 }
+
+/// The model buffer holds M, J, Λ and J* column-major (word `c·rows + r` is entry
+/// (r, c)), with J* = Jᵀ(JJᵀ)⁻¹ and Λ = (J M⁻¹ Jᵀ)⁻¹ recomputed here from the
+/// Dynamics' J and M. The Panda's 6×7 J tells a transposed layout from the right one.
+#[test]
+fn model_matrices_are_stored_column_major() {
+    use servolaw_runtime::world_model::feed::{Feed, FeedSpace, Sample, Wants};
+    let robot = Robot::builtin("panda").expect("panda");
+    let q = [0.1, -0.4, 0.3, -2.0, 0.2, 1.6, 0.5];
+    let qd = [0.3, -0.2, 0.1, 0.4, -0.5, 0.2, 0.1];
+    let mut feed = Feed::new(&robot, FeedSpace::Joint, 1);
+    feed.require(Wants {
+        task: true,
+        pinv: true,
+        ..Wants::default()
+    });
+    let s = Sample {
+        q: &q,
+        qd: &qd,
+        wrench: [0.0; 6],
+        tau_theta: None,
+        fresh: true,
+    };
+    feed.update(&s).expect("sample fits");
+    let mut d = Dynamics::new(&robot);
+    d.update(&q, &qd).expect("update");
+    let t = d.terms();
+    let j = DMatrix::from_fn(6, 7, |r, c| t.j[(r, c)]);
+    let m = DMatrix::from_fn(7, 7, |r, c| t.m[(r, c)]);
+    let jstar = j.transpose() * (&j * j.transpose()).try_inverse().expect("JJᵀ");
+    let minv = m.clone().try_inverse().expect("M");
+    let lambda = (&j * minv * j.transpose()).try_inverse().expect("Λ");
+    for (name, want) in [("J", &j), ("M", &m), ("Jinv", &jstar), ("Lambda", &lambda)] {
+        let (range, _) = feed.layout().model(name).expect("a model port");
+        let words = &feed.model()[range];
+        let rows = want.nrows();
+        assert_eq!(words.len(), rows * want.ncols(), "size of {name}");
+        for (k, w) in words.iter().enumerate() {
+            let (r, c) = (k % rows, k / rows);
+            let x = want[(r, c)];
+            assert!(
+                (w - x).abs() <= 1e-9 * (1.0 + x.abs()),
+                "{name}[{r}, {c}] = {w}, want {x}"
+            );
+        }
+    }
+}
