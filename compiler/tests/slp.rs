@@ -226,12 +226,9 @@ fn packed_kernels_agree_with_the_interpreter_on_2000_vector_programs() {
     );
 }
 
-/// `y = Jᵀ x` for a column-major 4×4 `J` (row i of `Jᵀ` is column i of `J`: words
-/// `4i .. 4i+3`) and a packed `x`: the products pair along the rows (neighbouring
-/// words), the row sums pair across rows, and the kernel still sums every row left to
-/// right, as the interpreter does.
-#[test]
-fn transposed_products_pair_along_rows_and_sum_in_order() {
+/// `y = A (2x)` for a 4×4 `A` whose entry (i, k) is input word `word(i, k)` and `x` in
+/// words 16..20, each row summed left to right; the program and its four row sums.
+fn four_by_four_product(word: impl Fn(u32, u32) -> u32) -> (Program, Vec<Value>) {
     let mut b = B::new(20, 0, 4);
     let x: Vec<Value> = (16..20).map(|k| b.input(k)).collect();
     let two = b.c(2.0);
@@ -241,7 +238,7 @@ fn transposed_products_pair_along_rows_and_sum_in_order() {
     for i in 0..4 {
         let mut acc: Option<Value> = None;
         for (k, &xk) in x2.iter().enumerate() {
-            let a = b.input(i * 4 + k as u32);
+            let a = b.input(word(i, k as u32));
             let t = b.bin(BinaryOp::Mul, a, xk);
             acc = Some(acc.map_or(t, |s| b.bin(BinaryOp::Add, s, t)));
         }
@@ -250,7 +247,30 @@ fn transposed_products_pair_along_rows_and_sum_in_order() {
     for (i, &r) in rows.iter().enumerate() {
         b.out(i as u32, r);
     }
-    let p = b.finish();
+    (b.finish(), rows)
+}
+
+/// The kernel of `p` agrees bit for bit with the interpreter on 200 random input sets.
+fn agrees_on_random_inputs(p: &Program, seed: u64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let k = Kernel::compile(p).expect("compiles");
+    for _ in 0..200 {
+        let cycles = vec![random_vec(&mut rng, 20)];
+        let (want, got) = (run(p, None, &cycles, &[]), run(p, Some(&k), &cycles, &[]));
+        assert!(
+            want.iter().zip(&got).all(|(a, b)| same_all(a, b)),
+            "{want:?} vs {got:?}"
+        );
+    }
+}
+
+/// `y = Jᵀ x` for a column-major 4×4 `J` (row i of `Jᵀ` is column i of `J`: words
+/// `4i .. 4i+3`) and a packed `x`: the products pair along the rows (neighbouring
+/// words), the row sums pair across rows, and the kernel still sums every row left to
+/// right, as the interpreter does.
+#[test]
+fn transposed_products_pair_along_rows_and_sum_in_order() {
+    let (p, _) = four_by_four_product(|i, k| i * 4 + k);
     let plan = slp::plan(&p);
     let along = plan.packs().any(|(_, [a, b])| {
         let loads = |v: Value| match p.insts[v.0 as usize] {
@@ -267,16 +287,7 @@ fn transposed_products_pair_along_rows_and_sum_in_order() {
         matches!((loads(a), loads(b)), (Some(i), Some(j)) if j == i + 1 && i < 16)
     });
     assert!(along, "no products paired along a row:\n{p}");
-    let mut rng = ChaCha8Rng::seed_from_u64(4);
-    for _ in 0..200 {
-        let cycles = vec![random_vec(&mut rng, 20)];
-        let k = Kernel::compile(&p).expect("compiles");
-        let (want, got) = (run(&p, None, &cycles, &[]), run(&p, Some(&k), &cycles, &[]));
-        assert!(
-            want.iter().zip(&got).all(|(a, b)| same_all(a, b)),
-            "{want:?} vs {got:?}"
-        );
-    }
+    agrees_on_random_inputs(&p, 4);
 }
 
 /// `y = M x` for a column-major 4×4 `M` (word `4k + i` holds M[i, k]) and a packed `x`:
@@ -285,25 +296,7 @@ fn transposed_products_pair_along_rows_and_sum_in_order() {
 /// places; every row is still summed left to right, as the interpreter does.
 #[test]
 fn column_major_products_pair_across_rows_without_gathers() {
-    let mut b = B::new(20, 0, 4);
-    let x: Vec<Value> = (16..20).map(|k| b.input(k)).collect();
-    let two = b.c(2.0);
-    let x2: Vec<Value> = x.iter().map(|&w| b.bin(BinaryOp::Mul, w, two)).collect();
-    b.name("x2", x2.clone());
-    let mut rows = Vec::new();
-    for i in 0..4 {
-        let mut acc: Option<Value> = None;
-        for (k, &xk) in x2.iter().enumerate() {
-            let a = b.input(k as u32 * 4 + i);
-            let t = b.bin(BinaryOp::Mul, a, xk);
-            acc = Some(acc.map_or(t, |s| b.bin(BinaryOp::Add, s, t)));
-        }
-        rows.push(acc.expect("four products"));
-    }
-    for (i, &r) in rows.iter().enumerate() {
-        b.out(i as u32, r);
-    }
-    let p = b.finish();
+    let (p, rows) = four_by_four_product(|i, k| k * 4 + i);
     let plan = slp::plan(&p);
     let (l0, l1) = (plan.lane(rows[0]), plan.lane(rows[1]));
     assert!(
@@ -319,16 +312,7 @@ fn column_major_products_pair_across_rows_without_gathers() {
         }
     }
     assert_eq!(gathers, 0, "gathered operands in:\n{p}");
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let k = Kernel::compile(&p).expect("compiles");
-    for _ in 0..200 {
-        let cycles = vec![random_vec(&mut rng, 20)];
-        let (want, got) = (run(&p, None, &cycles, &[]), run(&p, Some(&k), &cycles, &[]));
-        assert!(
-            want.iter().zip(&got).all(|(a, b)| same_all(a, b)),
-            "{want:?} vs {got:?}"
-        );
-    }
+    agrees_on_random_inputs(&p, 5);
 }
 
 #[test]

@@ -271,31 +271,45 @@ fn malformed_dh_files_name_the_element() {
     bad("[1, 2, 3]", "h.json");
 }
 
+/// A feed in `space` that computes `wants`, updated once at (q, q̇).
+fn fed(
+    robot: &Robot,
+    space: servolaw_runtime::world_model::feed::FeedSpace,
+    wants: servolaw_runtime::world_model::feed::Wants,
+    q: &[f64],
+    qd: &[f64],
+) -> servolaw_runtime::world_model::feed::Feed {
+    use servolaw_runtime::world_model::feed::{Feed, Sample};
+    let mut feed = Feed::new(robot, space, 1);
+    feed.require(wants);
+    let s = Sample {
+        q,
+        qd,
+        wrench: [0.0; 6],
+        tau_theta: None,
+        fresh: true,
+    };
+    feed.update(&s).expect("sample fits");
+    feed
+}
+
 /// τ_cent,x as the note defines it for a square J, τ_cent − M J⁻¹ J̇θ̇, against
 /// the feed's b − JᵀΛJ̇θ̇ (the form that also holds for a redundant arm), on the
 /// 6-joint PUMA with a dense inverse as the reference. Read through the feed's
 /// own layout, as Execution binds it.
 #[test]
 fn tau_cent_x_is_the_notes_cartesian_centrifugal_term() {
-    use servolaw_runtime::world_model::feed::{Feed, FeedSpace, Sample, Wants};
+    use servolaw_runtime::world_model::feed::{FeedSpace, Wants};
     let robot = Robot::builtin("puma560").expect("puma");
     let (q, qd) = (
         [0.2, 0.6, 2.8, 0.3, 0.7, -0.4],
         [0.5, -0.4, 0.6, 0.8, -0.7, 0.9],
     );
-    let mut feed = Feed::new(&robot, FeedSpace::World, 1);
-    feed.require(Wants {
+    let wants = Wants {
         task: true,
         ..Wants::default()
-    });
-    let s = Sample {
-        q: &q,
-        qd: &qd,
-        wrench: [0.0; 6],
-        tau_theta: None,
-        fresh: true,
     };
-    feed.update(&s).expect("sample fits");
+    let feed = fed(&robot, FeedSpace::World, wants, &q, &qd);
     let (r, w) = feed.layout().model("tau_cent_x").expect("a model port");
     assert!(w.task, "τ_cent,x needs Λ");
     let got = &feed.model()[r];
@@ -321,24 +335,16 @@ fn tau_cent_x_is_the_notes_cartesian_centrifugal_term() {
 /// Dynamics' J and M. The Panda's 6×7 J tells a transposed layout from the right one.
 #[test]
 fn model_matrices_are_stored_column_major() {
-    use servolaw_runtime::world_model::feed::{Feed, FeedSpace, Sample, Wants};
+    use servolaw_runtime::world_model::feed::{FeedSpace, Wants};
     let robot = Robot::builtin("panda").expect("panda");
     let q = [0.1, -0.4, 0.3, -2.0, 0.2, 1.6, 0.5];
     let qd = [0.3, -0.2, 0.1, 0.4, -0.5, 0.2, 0.1];
-    let mut feed = Feed::new(&robot, FeedSpace::Joint, 1);
-    feed.require(Wants {
+    let wants = Wants {
         task: true,
         pinv: true,
         ..Wants::default()
-    });
-    let s = Sample {
-        q: &q,
-        qd: &qd,
-        wrench: [0.0; 6],
-        tau_theta: None,
-        fresh: true,
     };
-    feed.update(&s).expect("sample fits");
+    let feed = fed(&robot, FeedSpace::Joint, wants, &q, &qd);
     let mut d = Dynamics::new(&robot);
     d.update(&q, &qd).expect("update");
     let t = d.terms();
