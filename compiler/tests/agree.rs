@@ -7,42 +7,7 @@ mod common;
 use common::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use servolaw_compiler::ir::Program;
-use servolaw_compiler::{optimize, verify, Interpreter, Kernel};
-
-/// Runs `cycles` cycles of `p` on the interpreter from the given state and inputs,
-/// returning the outputs and final state of each cycle.
-fn run_interp(p: &Program, inputs: &[Vec<f64>], state0: &[f64]) -> Vec<(Vec<f64>, Vec<f64>)> {
-    let mut it = Interpreter::new(p).expect("generated programs verify");
-    let mut state = state0.to_vec();
-    inputs
-        .iter()
-        .map(|x| {
-            let mut out = vec![0.0; p.layout.output_len as usize];
-            it.eval(x, &mut state, &mut out).expect("lengths match");
-            (out, state.clone())
-        })
-        .collect()
-}
-
-fn run_jit(k: &Kernel, inputs: &[Vec<f64>], state0: &[f64]) -> Vec<(Vec<f64>, Vec<f64>)> {
-    let mut state = state0.to_vec();
-    inputs
-        .iter()
-        .map(|x| {
-            let mut out = vec![0.0; k.layout().output_len as usize];
-            k.eval(x, &mut state, &mut out).expect("lengths match");
-            (out, state.clone())
-        })
-        .collect()
-}
-
-fn agree(a: &[(Vec<f64>, Vec<f64>)], b: &[(Vec<f64>, Vec<f64>)]) -> bool {
-    a.len() == b.len()
-        && a.iter()
-            .zip(b)
-            .all(|((o1, s1), (o2, s2))| same_all(o1, o2) && same_all(s1, s2))
-}
+use servolaw_compiler::{optimize, verify, Kernel};
 
 #[test]
 fn jit_and_optimizer_agree_with_interpreter_on_10000_random_programs() {
@@ -55,12 +20,12 @@ fn jit_and_optimizer_agree_with_interpreter_on_10000_random_programs() {
             .map(|_| random_vec(&mut rng, p.layout.input_len))
             .collect();
         let state0 = random_vec(&mut rng, p.layout.state_len);
-        let reference = run_interp(&p, &cycles, &state0);
+        let reference = trace(&p, None, &cycles, &state0);
 
         let k = Kernel::compile(&p).unwrap_or_else(|e| panic!("case {case}: {e}\n{p:#?}"));
-        let jit = run_jit(&k, &cycles, &state0);
+        let jit = trace(&p, Some(&k), &cycles, &state0);
         assert!(
-            agree(&reference, &jit),
+            same_all(&reference, &jit),
             "case {case}: JIT differs\n{p:#?}\n{cycles:?}\n{reference:?}\n{jit:?}"
         );
 
@@ -70,15 +35,15 @@ fn jit_and_optimizer_agree_with_interpreter_on_10000_random_programs() {
             q.insts.len() <= p.insts.len(),
             "case {case}: optimize grew the program"
         );
-        let opt = run_interp(&q, &cycles, &state0);
+        let opt = trace(&q, None, &cycles, &state0);
         assert!(
-            agree(&reference, &opt),
+            same_all(&reference, &opt),
             "case {case}: optimize changed results\n{p:#?}\n{q:#?}\n{cycles:?}"
         );
         if case % 8 == 0 {
             let kq = Kernel::compile(&q).expect("optimized programs compile");
             assert!(
-                agree(&reference, &run_jit(&kq, &cycles, &state0)),
+                same_all(&reference, &trace(&q, Some(&kq), &cycles, &state0)),
                 "case {case}: JIT of optimized differs"
             );
         }

@@ -9,28 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use servolaw_compiler::ir::{Inst, Program};
 use servolaw_compiler::passes::schedule::schedule;
-use servolaw_compiler::{optimize, verify, Interpreter, Kernel};
-
-/// Outputs and state after each cycle, on the interpreter.
-fn run(p: &Program, inputs: &[Vec<f64>], state0: &[f64]) -> Vec<(Vec<f64>, Vec<f64>)> {
-    let mut it = Interpreter::new(p).expect("programs verify");
-    let mut state = state0.to_vec();
-    inputs
-        .iter()
-        .map(|x| {
-            let mut out = vec![0.0; p.layout.output_len as usize];
-            it.eval(x, &mut state, &mut out).expect("lengths match");
-            (out, state.clone())
-        })
-        .collect()
-}
-
-fn same(a: &[(Vec<f64>, Vec<f64>)], b: &[(Vec<f64>, Vec<f64>)]) -> bool {
-    a.len() == b.len()
-        && a.iter()
-            .zip(b)
-            .all(|((o1, s1), (o2, s2))| same_all(o1, o2) && same_all(s1, s2))
-}
+use servolaw_compiler::{optimize, verify, Kernel};
 
 /// The (buffer, offset) of every store, in order.
 fn stores(p: &Program) -> Vec<String> {
@@ -61,24 +40,15 @@ fn schedule_keeps_results_and_store_order_on_3000_random_programs() {
             .map(|_| random_vec(&mut rng, p.layout.input_len))
             .collect();
         let state0 = random_vec(&mut rng, p.layout.state_len);
-        let want = run(&p, &cycles, &state0);
+        let want = trace(&p, None, &cycles, &state0);
         assert!(
-            same(&want, &run(&q, &cycles, &state0)),
+            same_all(&want, &trace(&q, None, &cycles, &state0)),
             "case {case}: schedule changed results\n{p}\n{q}"
         );
         if case % 8 == 0 {
             let k = Kernel::compile(&q).expect("scheduled programs compile");
-            let mut state = state0.clone();
-            let jit: Vec<(Vec<f64>, Vec<f64>)> = cycles
-                .iter()
-                .map(|x| {
-                    let mut out = vec![0.0; q.layout.output_len as usize];
-                    k.eval(x, &mut state, &mut out).expect("lengths match");
-                    (out, state.clone())
-                })
-                .collect();
             assert!(
-                same(&want, &jit),
+                same_all(&want, &trace(&q, Some(&k), &cycles, &state0)),
                 "case {case}: JIT of the schedule differs"
             );
         }

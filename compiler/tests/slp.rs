@@ -13,7 +13,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use servolaw_compiler::ir::{BinaryOp, CmpOp, Inst, Program, UnaryOp, Value};
 use servolaw_compiler::jit::slp::{self, Operand, StoreRole};
-use servolaw_compiler::{verify, Interpreter, Kernel};
+use servolaw_compiler::{verify, Kernel};
 
 const INPUTS: u32 = 96;
 
@@ -141,23 +141,6 @@ fn matvec(rng: &mut impl Rng, b: &mut B, x: &[Value], n: usize) -> Vec<Value> {
         .collect()
 }
 
-fn run(p: &Program, k: Option<&Kernel>, cycles: &[Vec<f64>], state0: &[f64]) -> Vec<Vec<f64>> {
-    let mut interp = Interpreter::new(p).expect("generated programs verify");
-    let mut state = state0.to_vec();
-    let mut trace = Vec::new();
-    for x in cycles {
-        let mut out = vec![0.0; p.layout.output_len as usize];
-        match k {
-            Some(k) => k.eval(x, &mut state, &mut out),
-            None => interp.eval(x, &mut state, &mut out),
-        }
-        .expect("lengths match");
-        trace.push(out);
-        trace.push(state.clone());
-    }
-    trace
-}
-
 /// What the plans used, summed over all programs.
 #[derive(Default, Debug)]
 struct Coverage {
@@ -208,10 +191,10 @@ fn packed_kernels_agree_with_the_interpreter_on_2000_vector_programs() {
         let state0 = random_vec(&mut rng, p.layout.state_len);
         let k = Kernel::compile(&p).unwrap_or_else(|e| panic!("case {case}: {e}"));
         let (want, got) = (
-            run(&p, None, &cycles, &state0),
-            run(&p, Some(&k), &cycles, &state0),
+            trace(&p, None, &cycles, &state0),
+            trace(&p, Some(&k), &cycles, &state0),
         );
-        let agree = want.len() == got.len() && want.iter().zip(&got).all(|(a, b)| same_all(a, b));
+        let agree = same_all(&want, &got);
         assert!(agree, "case {case}: JIT differs\n{p}\n{want:?}\n{got:?}");
     }
     let c = &coverage;
@@ -256,11 +239,11 @@ fn agrees_on_random_inputs(p: &Program, seed: u64) {
     let k = Kernel::compile(p).expect("compiles");
     for _ in 0..200 {
         let cycles = vec![random_vec(&mut rng, 20)];
-        let (want, got) = (run(p, None, &cycles, &[]), run(p, Some(&k), &cycles, &[]));
-        assert!(
-            want.iter().zip(&got).all(|(a, b)| same_all(a, b)),
-            "{want:?} vs {got:?}"
+        let (want, got) = (
+            trace(p, None, &cycles, &[]),
+            trace(p, Some(&k), &cycles, &[]),
         );
+        assert!(same_all(&want, &got), "{want:?} vs {got:?}");
     }
 }
 

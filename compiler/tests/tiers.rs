@@ -7,24 +7,7 @@ mod common;
 use common::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use servolaw_compiler::ir::Program;
-use servolaw_compiler::{jit, optimize, Interpreter, Kernel, Tier};
-
-/// One cycle of a backend: inputs, state, outputs.
-type Eval<'a> = dyn FnMut(&[f64], &mut [f64], &mut [f64]) + 'a;
-
-/// Outputs and state after each of the cycles, from `state0`.
-fn run(eval: &mut Eval, p: &Program, inputs: &[Vec<f64>], state0: &[f64]) -> Vec<f64> {
-    let mut state = state0.to_vec();
-    let mut trace = Vec::new();
-    for x in inputs {
-        let mut out = vec![0.0; p.layout.output_len as usize];
-        eval(x, &mut state, &mut out);
-        trace.extend_from_slice(&out);
-        trace.extend_from_slice(&state);
-    }
-    trace
-}
+use servolaw_compiler::{jit, optimize, Kernel, Tier};
 
 #[test]
 fn tiers_agree_with_the_interpreter_on_2000_random_programs() {
@@ -39,22 +22,11 @@ fn tiers_agree_with_the_interpreter_on_2000_random_programs() {
             .map(|_| random_vec(&mut rng, p.layout.input_len))
             .collect();
         let state0 = random_vec(&mut rng, p.layout.state_len);
-        let mut it = Interpreter::new(&p).expect("generated programs verify");
-        let reference = run(
-            &mut |x, s, o| it.eval(x, s, o).expect("lengths"),
-            &p,
-            &cycles,
-            &state0,
-        );
+        let reference = trace(&p, None, &cycles, &state0);
         for tier in Tier::ALL {
             let k = Kernel::compile_tier(&p, tier).unwrap_or_else(|e| panic!("case {case}: {e}"));
             assert_eq!(k.tier(), tier);
-            let got = run(
-                &mut |x, s, o| k.eval(x, s, o).expect("lengths"),
-                &p,
-                &cycles,
-                &state0,
-            );
+            let got = trace(&p, Some(&k), &cycles, &state0);
             assert!(
                 same_all(&reference, &got),
                 "case {case}: {tier:?} differs\n{p:#?}\n{cycles:?}\n{reference:?}\n{got:?}"

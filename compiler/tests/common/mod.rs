@@ -181,6 +181,31 @@ pub fn same_all(a: &[f64], b: &[f64]) -> bool {
     a.len() == b.len() && a.iter().zip(b).all(|(x, y)| same(*x, *y))
 }
 
+/// Outputs then state after each cycle of `p` from `state0`, one after the other in
+/// one list: on `kernel` if given, else on the interpreter. Compare two traces with
+/// [`same_all`].
+pub fn trace(
+    p: &Program,
+    kernel: Option<&servolaw_compiler::Kernel>,
+    inputs: &[Vec<f64>],
+    state0: &[f64],
+) -> Vec<f64> {
+    let mut interp = servolaw_compiler::Interpreter::new(p).expect("programs verify");
+    let mut state = state0.to_vec();
+    let mut out = vec![0.0; p.layout.output_len as usize];
+    let mut trace = Vec::new();
+    for x in inputs {
+        match kernel {
+            Some(k) => k.eval(x, &mut state, &mut out),
+            None => interp.eval(x, &mut state, &mut out),
+        }
+        .expect("lengths match");
+        trace.extend_from_slice(&out);
+        trace.extend_from_slice(&state);
+    }
+    trace
+}
+
 const UNARY: [UnaryOp; 10] = [
     UnaryOp::Neg,
     UnaryOp::Abs,
