@@ -392,14 +392,19 @@ impl<'a, 'b> Translator<'a, 'b> {
         Ok(self.builder.ins().load(types::F64, flags, base, off))
     }
 
+    /// The base pointer of a buffer the kernel writes (state or outputs).
+    pub(super) fn store_base(&self, buf: Buffer) -> Result<ClifValue, String> {
+        match buf {
+            Buffer::State => Ok(self.state),
+            Buffer::Output => Ok(self.outputs),
+            Buffer::Input => Err("store to the input buffer".into()),
+        }
+    }
+
     fn translate_store(&mut self, buf: Buffer, offset: u32, value: Value) -> Result<(), String> {
         let off = Self::byte_offset(offset)?;
         let v = self.arg(value)?;
-        let base = match buf {
-            Buffer::State => self.state,
-            Buffer::Output => self.outputs,
-            Buffer::Input => return Err("store to the input buffer".into()),
-        };
+        let base = self.store_base(buf)?;
         // Trusted: the wrapper checked the lengths, so the access is in bounds and aligned.
         self.builder
             .ins()

@@ -139,11 +139,7 @@ impl Translator<'_, '_> {
     ) -> Result<(), String> {
         let off = Self::byte_offset(offset)?;
         let v = self.vector(id)?;
-        let base = match buf {
-            Buffer::State => self.state,
-            Buffer::Output => self.outputs,
-            Buffer::Input => return Err("store to the input buffer".into()),
-        };
+        let base = self.store_base(buf)?;
         self.builder
             .ins()
             .store(MemFlagsData::new().with_notrap(), v, base, off);
