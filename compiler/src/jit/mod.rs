@@ -11,8 +11,9 @@
 //!
 //! **Two tiers.** A kernel is compiled at a [`Tier`], the way baseline and optimising
 //! JITs do it: [`Tier::Quick`] translates without pairing, loads each input word once,
-//! and allocates registers with Cranelift's single-pass allocator: about 2.4× faster
-//! to compile and 1.1–1.8× slower to run; a swap waits only for it.
+//! and allocates registers with Cranelift's single-pass allocator: up to 2.5× faster
+//! to compile (the large laws; about the same for small ones) and 1.04–3.9× slower to
+//! run (`servolaw bench` over `algorithms/`); a swap waits only for it.
 //! [`Tier::Optimised`] pairs words into `f64x2` instructions, reloads input words
 //! where the schedule asks, and uses the backtracking allocator; the runtime compiles
 //! it off the cycle thread and upgrades the running kernel when it is ready. Both
@@ -50,8 +51,7 @@ fn internal(what: &str, e: impl std::fmt::Display) -> InternalError {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize)]
 pub enum Tier {
     /// Scalar code, one load per input word, single-pass register allocation: the
-    /// kernel a swap waits for (compiles in well under half the time, runs 1.1–1.8×
-    /// slower).
+    /// kernel a swap waits for (compiles up to 2.5× faster, runs 1.04–3.9× slower).
     Quick,
     /// Backtracking register allocation with range splitting: the kernel that runs
     /// once the runtime's upgrade lands (and everywhere nothing waits for it).

@@ -8,8 +8,8 @@
 //! thread only ever `try_recv`s). A failed compile comes back as rendered
 //! diagnostic text for the off-cycle side to show.
 //!
-//! **Two tiers.** A law a swap waits for is compiled at [`Tier::Quick`] (well under
-//! half the compile time) and sent as [`Outcome::Ready`] at once; the worker
+//! **Two tiers.** A law a swap waits for is compiled at [`Tier::Quick`] (up to
+//! 2.5× faster to compile) and sent as [`Outcome::Ready`] at once; the worker
 //! then compiles the same program at [`Tier::Optimised`] and sends it as an
 //! [`Outcome::Upgrade`], which Execution puts in place of the quick kernel
 //! wherever the law is (staged, running or blending out), keeping its buffers
