@@ -61,10 +61,8 @@ fn clif_shows_each_tier() {
     assert!(optimised.contains("f64x2"), "{optimised}");
     assert!(!quick.contains("f64x2"), "{quick}");
     for listing in [&quick, &optimised] {
-        assert!(
-            listing.contains("retq") || listing.contains("ret"),
-            "{listing}"
-        );
+        // `retq` is machine code; the CLIF before it says `return`.
+        assert!(listing.contains("retq"), "{listing}");
     }
     let bad = Command::new(env!("CARGO_BIN_EXE_servolaw"))
         .args(["clif", law, "--tier", "fastest"])
