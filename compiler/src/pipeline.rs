@@ -90,7 +90,14 @@ pub fn compile(sources: &Sources, options: &Options) -> Result<Compiled, Vec<Dia
         }
         return Err(diags);
     };
-    let (lowered, conditionals) = crate::lower::lower_with_conditionals(&law, &sources.map);
+    let (lowered, conditionals) = match crate::lower::lower_with_conditionals(&law, &sources.map) {
+        Ok(lowered) => lowered,
+        Err(too_large) => {
+            let mut diags = diagnostics;
+            diags.push(too_large_error(too_large));
+            return Err(diags);
+        }
+    };
     // Demand order for the backends, after the optimiser (it repeats input loads).
     let program = crate::passes::schedule::schedule(crate::passes::optimize(lowered));
     let report = count(&program);
@@ -116,6 +123,21 @@ pub fn compile(sources: &Sources, options: &Options) -> Result<Compiled, Vec<Dia
         interface,
         warnings: diagnostics,
     })
+}
+
+/// E0104: the law expands past [`crate::lower::MAX_EXPANSION`] steps.
+fn too_large_error(t: crate::lower::TooLarge) -> Diagnostic {
+    Diagnostic::error(
+        "E0104",
+        format!(
+            "this law expands to more than {} scalar operations",
+            crate::lower::MAX_EXPANSION
+        ),
+        t.span,
+    )
+    .with_label("the expansion reached the limit here")
+    .with_note("matrices expand to scalar operations, and every call to a function is a copy of its body")
+    .with_help("no servo cycle could run a law this large: look for functions that call others more than once, or sizes far above a manipulator's")
 }
 
 /// How many `f64` words cross each interface per cycle (the note's §8.3 estimate is

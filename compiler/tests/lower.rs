@@ -183,3 +183,45 @@ fn matrices_are_written_by_rows_and_stored_by_columns() {
     let row1 = (3.0 + 40.0) + (7.0 + 80.0) + (300.0 + 4000.0);
     assert_eq!(out, vec![row0, row1]);
 }
+
+/// `f{k}` calls `f{k-1}` twice and `f0` keeps a `prev` state, so the law expands to
+/// 2^depth copies of that state, none of which hash-consing can merge.
+fn doubling_chain(depth: usize) -> String {
+    let mut text = String::from("fn f0(x: vec[n]) -> vec[n] { return prev(x); }\n");
+    for k in 1..=depth {
+        text += &format!(
+            "fn f{k}(x: vec[n]) -> vec[n] {{ return f{}(x) + f{}(x); }}\n",
+            k - 1,
+            k - 1
+        );
+    }
+    text + &format!(
+        "law chain {{ space joint; rate 1 kHz; in zd : vec[n]; out tau_act : vec[n];
+           tau_act = f{depth}(zd); }}"
+    )
+}
+
+/// A short text that expands exponentially (2^22 inlined calls) is refused with E0104,
+/// pointing into the functions, instead of tying up the compiler for minutes and then
+/// exhausting memory: a hot swap compiles on a worker the running law depends on.
+#[test]
+fn exponential_expansion_is_refused_with_e0104() {
+    let text = doubling_chain(22);
+    let src = Sources::new("chain.law", &text, &[]);
+    let err = compile(&src, &Options::default()).unwrap_err();
+    let d = err.iter().find(|d| d.code == "E0104").expect("E0104");
+    let (line, _) = src.map.line_col(d.primary.span.file, d.primary.span.start);
+    assert!(
+        line <= 23,
+        "the span points into a function, at line {line}"
+    );
+}
+
+/// The same chain ten deep (1024 copies, 6 144 state words) is well within the limit.
+#[test]
+fn a_deep_but_bounded_expansion_compiles() {
+    let text = doubling_chain(10);
+    let c = compile(&Sources::new("chain.law", &text, &[]), &Options::default())
+        .expect("within the limit");
+    assert_eq!(c.program.layout.state_len, 1024 * 6);
+}

@@ -46,7 +46,7 @@ pub const CODES: &[(&str, &str)] = &[
     ),
     (
         "E0029",
-        "invalid shape (a zero size, or the wrong number of sizes)",
+        "invalid shape (a zero size, a size above 256, or the wrong number of sizes)",
     ),
     ("E0030", "unknown name"),
     ("E0031", "unknown function"),

@@ -10,8 +10,10 @@
 //!
 //! Every instruction is attributed to a source term: a `let`, or one top-level
 //! additive term of an assignment (the operations joining those terms belong to the
-//! assignment itself). Lowering never fails: the checker has already rejected every
-//! law it could not lower.
+//! assignment itself). Lowering fails in one way only, [`TooLarge`]: the checker has
+//! already rejected every law it could not lower, but how far a law expands is known
+//! only by expanding it (calls inline, one copy per call site, so a short text of
+//! functions that each call the one before twice expands exponentially).
 
 mod arr;
 mod expr;
@@ -24,20 +26,41 @@ use servolaw_lang::checked::{CheckedLaw, FnInstanceId, PortId, TExpr, TStmt};
 use servolaw_lang::span::{SourceMap, Span};
 use servolaw_lang::types::{Elem, Shape};
 
+/// How many steps (instructions emitted, including those hash-consing merges away,
+/// and calls inlined) expanding one law may take. The largest shipped law,
+/// singularity_robust, takes about 1 600 at 7 joints; a law past this limit could not run in any servo cycle, and
+/// expanding it further would only tie up the compiler (and a hot swap's compile
+/// worker) for minutes and then exhaust memory.
+pub const MAX_EXPANSION: usize = 1_000_000;
+
+/// The law expands past [`MAX_EXPANSION`] steps; `span` is the term or call being
+/// expanded when the limit was reached.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TooLarge {
+    pub span: Span,
+}
+
 /// Lowers a checked law to unoptimised IR; run [`crate::passes::optimize`] on the result.
-pub fn lower(law: &CheckedLaw, map: &SourceMap) -> Program {
-    lower_with_conditionals(law, map).0
+pub fn lower(law: &CheckedLaw, map: &SourceMap) -> Result<Program, TooLarge> {
+    lower_with_conditionals(law, map).map(|(p, _)| p)
 }
 
 /// Like [`lower`], also returning the span of every real-valued `if`: the selects an
 /// `if` becomes carry its span in [`Program::spans`], so the cost of each branch can be
 /// found again in the optimised program ([`crate::counts::branches`]).
-pub fn lower_with_conditionals(law: &CheckedLaw, map: &SourceMap) -> (Program, Vec<Span>) {
+pub fn lower_with_conditionals(
+    law: &CheckedLaw,
+    map: &SourceMap,
+) -> Result<(Program, Vec<Span>), TooLarge> {
     let mut l = Lowerer::new(law, map);
     l.layout_ports();
     l.body(&law.body);
     let conditionals = std::mem::take(&mut l.conditionals);
-    (l.finish(), conditionals)
+    let p = l.finish();
+    match p.1 {
+        Some(span) => Err(TooLarge { span }),
+        None => Ok((p.0, conditionals)),
+    }
 }
 
 /// The buffer positions `(row, col)` of a shape's stored words, in storage order.
@@ -74,6 +97,8 @@ struct Frame {
     locals: Vec<Option<Arr>>,
     /// Current value of each function state, and its first slot offset.
     states: Vec<(Arr, u32, Shape)>,
+    /// The call being inlined (`None` for the law body).
+    site: Option<Span>,
 }
 
 pub(crate) struct Lowerer<'a> {
@@ -100,6 +125,11 @@ pub(crate) struct Lowerer<'a> {
     /// unoptimised program small and makes structure visible to the lowering itself
     /// (a symmetric `A` in [`Lowerer::solve`]).
     cse: crate::passes::cse::Table,
+    /// Steps taken so far, against [`MAX_EXPANSION`].
+    steps: usize,
+    /// Where the limit was reached, and the value every emit returns from then on
+    /// (the program is discarded; the rest of the walk only has to end soon).
+    too_large: Option<(Span, Value)>,
 }
 
 impl<'a> Lowerer<'a> {
@@ -120,6 +150,8 @@ impl<'a> Lowerer<'a> {
             named: Vec::new(),
             conditionals: Vec::new(),
             cse: crate::passes::cse::Table::default(),
+            steps: 0,
+            too_large: None,
         };
         l.begin_term(law.name.clone(), law.span);
         l
@@ -208,6 +240,9 @@ impl<'a> Lowerer<'a> {
     /// Emits with an explicit span in the side table (still attributed to the current
     /// term), or returns the value of an equal instruction emitted before.
     pub(crate) fn emit_at(&mut self, inst: Inst, span: Span) -> Value {
+        if let Some(dead) = self.step(span) {
+            return dead;
+        }
         let next = Value(self.insts.len() as u32);
         if let Some(v) = self.cse.intern(&inst, next) {
             return v;
@@ -216,6 +251,28 @@ impl<'a> Lowerer<'a> {
         self.spans.push(span);
         self.term_of.push(self.cur_term);
         Value((self.insts.len() - 1) as u32)
+    }
+
+    /// Counts one step of the expansion. Past [`MAX_EXPANSION`] it records where (the
+    /// innermost call being inlined, else `span`) and gives the value to return
+    /// instead of emitting: a constant, so that what the rest of the walk builds from
+    /// it stays small.
+    fn step(&mut self, span: Span) -> Option<Value> {
+        if let Some((_, dead)) = self.too_large {
+            return Some(dead);
+        }
+        self.steps += 1;
+        if self.steps <= MAX_EXPANSION {
+            return None;
+        }
+        // Inside a call, the innermost call site says more than the law's term.
+        let at = self.frames.last().and_then(|f| f.site).unwrap_or(span);
+        let dead = Value(self.insts.len() as u32);
+        self.insts.push(Inst::Const(0.0));
+        self.spans.push(at);
+        self.term_of.push(self.cur_term);
+        self.too_large = Some((at, dead));
+        Some(dead)
     }
 
     /// Loads a value of `shape` from `buf` at `offset`, keeping its structure.
@@ -410,6 +467,9 @@ impl<'a> Lowerer<'a> {
     /// call site.
     fn call(&mut self, instance: FnInstanceId, args: Vec<Arr>, span: Span) -> Arr {
         let f = &self.law.functions[instance.0 as usize];
+        if self.step(span).is_some() {
+            return Arr::filled(f.ret.shape.rows(), f.ret.shape.cols(), E::Zero);
+        }
         let site = self.site_name(&f.name, span);
         let mut states = Vec::with_capacity(f.states.len());
         for st in &f.states {
@@ -421,6 +481,7 @@ impl<'a> Lowerer<'a> {
             params: args,
             locals: Vec::new(),
             states,
+            site: Some(span),
         });
         let ret = self.body(&f.body);
         let frame = self.frames.pop().expect("pushed above");
@@ -431,12 +492,14 @@ impl<'a> Lowerer<'a> {
         ret.unwrap_or_else(|| Arr::filled(ty.shape.rows(), ty.shape.cols(), E::Zero))
     }
 
-    fn finish(mut self) -> Program {
+    /// The program, and where the expansion stopped if it grew too large.
+    fn finish(mut self) -> (Program, Option<Span>) {
         self.begin_term("state updates".into(), self.law.span);
         for (offset, shape, value) in std::mem::take(&mut self.deferred) {
             self.store_shaped(Buffer::State, offset, &shape, &value, Elem::Real);
         }
-        Program {
+        let too_large = self.too_large.map(|(span, _)| span);
+        let p = Program {
             name: self.law.name.clone(),
             rate_hz: self.law.rate_hz,
             insts: self.insts,
@@ -445,7 +508,8 @@ impl<'a> Lowerer<'a> {
             terms: self.terms,
             layout: self.layout,
             named: self.named,
-        }
+        };
+        (p, too_large)
     }
 }
 

@@ -301,6 +301,20 @@ impl Cx<'_> {
             }
             _ => None,
         };
+        if let Some(big) = v.filter(|&v| v > super::resolve::MAX_SIZE) {
+            self.error(
+                Diagnostic::error(
+                    "E0029",
+                    format!(
+                        "a size must be at most {}, and this one is {big}",
+                        super::resolve::MAX_SIZE
+                    ),
+                    e.span,
+                )
+                .with_label("size too large"),
+            );
+            return None;
+        }
         if v.is_none() {
             self.error(
                 Diagnostic::error("E0085", "expected a constant size", e.span)

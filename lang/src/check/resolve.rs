@@ -33,6 +33,28 @@ pub fn suggest<'c>(
     }
 }
 
+/// The largest size a shape may have in either direction (a `blockdiag` counts its
+/// blocks together). Far above any manipulator's joint count; what it bounds is the
+/// memory of checking and lowering, where a matrix's structure is kept entry by entry.
+pub const MAX_SIZE: usize = 256;
+
+/// E0029 for a size above [`MAX_SIZE`], saying where a size variable's value came from.
+fn too_large(s: &SizeExpr, v: usize) -> Diagnostic {
+    let d = Diagnostic::error(
+        "E0029",
+        format!("a size must be at most {MAX_SIZE}, and this one is {v}"),
+        s.span(),
+    )
+    .with_label("size too large");
+    match s {
+        SizeExpr::Var(id) => d.with_note(format!(
+            "`{}` = {v}, as bound for this check (`--dof` or `--size`, or the robot's joint count)",
+            id.name
+        )),
+        SizeExpr::Lit(..) => d,
+    }
+}
+
 impl Cx<'_> {
     /// The value of size variable `name` in a body bound by `sizes`, or `None` if unbound.
     pub fn size_var(&mut self, sizes: &Sizes, name: &str) -> Option<usize> {
@@ -79,7 +101,7 @@ impl Cx<'_> {
         }
     }
 
-    /// A size that must be at least 1.
+    /// A size that must be at least 1 and at most [`MAX_SIZE`].
     fn positive_size(&mut self, sc: &Scope, s: &SizeExpr) -> Option<usize> {
         let v = self.size(sc, s)?;
         if v == 0 {
@@ -87,6 +109,10 @@ impl Cx<'_> {
                 Diagnostic::error("E0029", "a size must be at least 1", s.span())
                     .with_label("zero size"),
             );
+            return None;
+        }
+        if v > MAX_SIZE {
+            self.error(too_large(s, v));
             return None;
         }
         Some(v)
@@ -120,9 +146,20 @@ impl Cx<'_> {
                 }
                 let blocks: Vec<Option<usize>> =
                     ks.iter().map(|k| self.positive_size(sc, k)).collect();
-                Shape::BlockDiag {
-                    blocks: blocks.into_iter().collect::<Option<Vec<_>>>()?,
+                let blocks = blocks.into_iter().collect::<Option<Vec<_>>>()?;
+                let total: usize = blocks.iter().sum();
+                if total > MAX_SIZE {
+                    self.error(
+                        Diagnostic::error(
+                            "E0029",
+                            format!("a `blockdiag` must be at most {MAX_SIZE} wide, and this one is {total}"),
+                            span,
+                        )
+                        .with_label("blocks too large together"),
+                    );
+                    return None;
                 }
+                Shape::BlockDiag { blocks }
             }
         })
     }
