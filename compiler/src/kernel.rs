@@ -26,9 +26,13 @@ pub struct Kernel {
     layout: Layout,
     tier: Tier,
     /// The code's owner. Only touched in `Drop`; the mutex makes the type honestly
-    /// `Sync` (a `JITModule` is `Send` but not `Sync`) without any `unsafe impl`, and
-    /// the box keeps `Kernel` small.
-    module: Mutex<Option<Box<JITModule>>>,
+    /// `Sync` (a `JITModule` is `Send` but not `Sync`) without any `unsafe impl`.
+    /// Boxed, so that `Kernel` itself holds no interior mutability: a `&Kernel`
+    /// argument is then known not to change under the opaque call into generated code,
+    /// and a caller evaluating in a loop keeps the entry point and the lengths in
+    /// registers instead of reloading them after every call (measured in a PID loop:
+    /// about 0.1× of the kernel's time).
+    module: Box<Mutex<Option<JITModule>>>,
 }
 
 impl std::fmt::Debug for Kernel {
@@ -57,7 +61,7 @@ impl Kernel {
             lens: [l.input_len, l.state_len, l.output_len].map(|n| n as usize),
             layout: p.layout.clone(),
             tier,
-            module: Mutex::new(Some(Box::new(module))),
+            module: Box::new(Mutex::new(Some(module))),
         })
     }
 
@@ -123,7 +127,7 @@ impl Drop for Kernel {
         if let Some(module) = module {
             // SAFETY: `drop` has `&mut self`, so no `eval` is running and the entry
             // point, which lives only inside `self`, can never be called again.
-            unsafe { (*module).free_memory() };
+            unsafe { module.free_memory() };
         }
     }
 }
