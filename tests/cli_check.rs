@@ -92,6 +92,27 @@ fn size_option_binds_a_size_variable() {
     assert_eq!(code(&servolaw(&["check", path(&f), "--size", "m=3"])), 0);
 }
 
+/// `--dof 100000` once reached the lowering, which keeps a `diag[n]` as n×n entries,
+/// and aborted on an 80 GB allocation. Every subcommand now takes sizes in 1..=256,
+/// the language's limit, and a law whose own text is larger gets E0029.
+#[test]
+fn sizes_above_the_limit_are_refused_not_allocated() {
+    for cmd in ["check", "ops", "clif", "ports"] {
+        let o = servolaw(&[cmd, "algorithms/pid.law", "--dof", "100000"]);
+        assert_eq!(code(&o), 2, "{cmd}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("out of range 1..=256"));
+    }
+    let o = servolaw(&["check", "algorithms/pid.law", "--size", "n=257"]);
+    assert_eq!(code(&o), 2);
+    assert_eq!(
+        code(&servolaw(&["check", "algorithms/pid.law", "--dof", "256"])),
+        0
+    );
+    let o = servolaw(&["ops", "tests/lang/err/size_above_limit.law"]);
+    assert_eq!(code(&o), 1);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("error[E0029]"));
+}
+
 #[test]
 fn missing_file_exits_2_with_its_name() {
     let o = servolaw(&["check", "no/such/file.law"]);

@@ -3,6 +3,13 @@
 
 use serde::Serialize;
 
+/// The largest size a shape may have in either direction (a `blockdiag` counts its
+/// blocks together), wherever the size comes from: the law's text, `--dof`/`--size`,
+/// or a robot's joint count. Far above any manipulator's joint count; what it bounds
+/// is the memory of checking and lowering, where a matrix's structure is kept entry by
+/// entry.
+pub const MAX_SIZE: usize = 256;
+
 /// A static shape with all sizes bound.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

@@ -4,8 +4,9 @@
 //! free of errors (warnings allowed), 1 when any has an error, 2 when a file cannot be
 //! read or is not UTF-8 text (usage errors are 2 through clap).
 
+use super::common::SizeArgs;
 use servolaw_lang::span::SourceMap;
-use servolaw_lang::{check, render, Options};
+use servolaw_lang::{check, render};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -15,12 +16,8 @@ pub struct Args {
     /// Law files to check.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
-    /// Number of joints: binds the size variable `n` (default 6).
-    #[arg(long, value_name = "N")]
-    pub dof: Option<usize>,
-    /// Binds another size variable, e.g. `--size m=3`.
-    #[arg(long = "size", value_name = "NAME=VALUE", value_parser = parse_size)]
-    pub sizes: Vec<(String, usize)>,
+    #[command(flatten)]
+    pub sizes: SizeArgs,
     /// Output format of the diagnostics.
     #[arg(long, value_enum, default_value_t = Format::Human)]
     pub format: Format,
@@ -32,26 +29,6 @@ pub enum Format {
     Json,
 }
 
-/// Parses `NAME=VALUE` with a positive whole VALUE.
-fn parse_size(s: &str) -> Result<(String, usize), String> {
-    let (name, value) = s.split_once('=').ok_or("expected NAME=VALUE")?;
-    let ok_name = name
-        .chars()
-        .next()
-        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-    if !ok_name {
-        return Err(format!("`{name}` is not a valid size name"));
-    }
-    let v: usize = value
-        .parse()
-        .map_err(|_| format!("`{value}` is not a whole number"))?;
-    if v == 0 || v > 10_000 {
-        return Err("a size must be between 1 and 10000".into());
-    }
-    Ok((name.to_string(), v))
-}
-
 /// Reads a file as UTF-8 text, or gives a message naming it.
 fn read(path: &Path) -> Result<String, String> {
     let bytes =
@@ -60,15 +37,7 @@ fn read(path: &Path) -> Result<String, String> {
 }
 
 pub fn run(args: Args) -> ExitCode {
-    let mut options = Options::default();
-    if let Some(n) = args.dof {
-        if n == 0 {
-            eprintln!("servolaw check: --dof must be at least 1");
-            return ExitCode::from(2);
-        }
-        options.sizes.insert("n".into(), n);
-    }
-    options.sizes.extend(args.sizes.iter().cloned());
+    let options = args.sizes.options();
     let mut any_error = false;
     let mut json = Vec::new();
     let color = std::io::stderr().is_terminal();

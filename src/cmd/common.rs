@@ -7,11 +7,11 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::ExitCode;
 
-/// Size bindings shared by every subcommand that compiles a law.
+/// Size bindings shared by every subcommand that checks or compiles a law.
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct SizeArgs {
     /// Number of joints: binds the size variable `n` (default 6).
-    #[arg(long)]
+    #[arg(long, value_name = "N", value_parser = parse_count)]
     pub dof: Option<usize>,
     /// Binds any size variable, e.g. `--size m=3` (repeatable).
     #[arg(long = "size", value_name = "NAME=VALUE", value_parser = parse_size)]
@@ -28,18 +28,32 @@ impl SizeArgs {
     }
 }
 
+/// Parses `NAME=VALUE`: NAME an identifier, VALUE a size (see [`parse_count`]).
 fn parse_size(s: &str) -> Result<(String, usize), String> {
     let (name, value) = s
         .split_once('=')
         .ok_or_else(|| format!("`{s}` is not NAME=VALUE"))?;
-    let value: usize = value
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{value}` is not a whole number"))?;
-    if value == 0 || value > 64 {
-        return Err(format!("size {value} is out of range 1..=64"));
+    let name = name.trim();
+    let ok_name = name
+        .chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    if !ok_name {
+        return Err(format!("`{name}` is not a valid size name"));
     }
-    Ok((name.trim().to_string(), value))
+    Ok((name.to_string(), parse_count(value)?))
+}
+
+/// Parses a size: a whole number from 1 to the language's largest size, so that a
+/// mistyped `--dof 100000` is a usage error here rather than a law that cannot check.
+fn parse_count(value: &str) -> Result<usize, String> {
+    let max = servolaw_lang::types::MAX_SIZE;
+    match value.trim().parse::<usize>() {
+        Ok(v) if (1..=max).contains(&v) => Ok(v),
+        Ok(v) => Err(format!("size {v} is out of range 1..={max}")),
+        Err(_) => Err(format!("`{value}` is not a whole number")),
+    }
 }
 
 /// Reads a law file as UTF-8 text, or prints a plain message (exit 2).

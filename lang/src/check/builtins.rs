@@ -301,13 +301,13 @@ impl Cx<'_> {
             }
             _ => None,
         };
-        if let Some(big) = v.filter(|&v| v > super::resolve::MAX_SIZE) {
+        if let Some(big) = v.filter(|&v| v > crate::types::MAX_SIZE) {
             self.error(
                 Diagnostic::error(
                     "E0029",
                     format!(
                         "a size must be at most {}, and this one is {big}",
-                        super::resolve::MAX_SIZE
+                        crate::types::MAX_SIZE
                     ),
                     e.span,
                 )

@@ -4,7 +4,7 @@
 use super::{Cx, Scope, Sizes};
 use crate::ast::{ShapeExpr, SizeExpr, SpaceAnnot, SpaceName, TypeExpr};
 use crate::diagnostic::Diagnostic;
-use crate::types::{Shape, Space, Ty};
+use crate::types::{Shape, Space, Ty, MAX_SIZE};
 
 /// The space an `@` annotation names.
 pub fn space_of(name: SpaceName) -> Space {
@@ -32,11 +32,6 @@ pub fn suggest<'c>(
         None => d,
     }
 }
-
-/// The largest size a shape may have in either direction (a `blockdiag` counts its
-/// blocks together). Far above any manipulator's joint count; what it bounds is the
-/// memory of checking and lowering, where a matrix's structure is kept entry by entry.
-pub const MAX_SIZE: usize = 256;
 
 /// E0029 for a size above [`MAX_SIZE`], saying where a size variable's value came from.
 fn too_large(s: &SizeExpr, v: usize) -> Diagnostic {
