@@ -449,14 +449,65 @@ impl<'a> Lowerer<'a> {
     }
 }
 
-/// The first line of a snippet, with runs of white space folded, for report rows.
+/// A snippet on one line, with runs of white space folded, cut to 60 characters (57
+/// and `...`) for report rows.
+///
+/// Words are folded only until the row is known to be too long: the snippet of the
+/// law's own term is the whole law, and folding all of it cost about 1% of a compile.
 fn one_line(s: &str) -> String {
-    let folded: Vec<&str> = s.split_whitespace().collect();
-    let t = folded.join(" ");
-    if t.chars().count() > 60 {
+    let mut t = String::new();
+    let mut chars = 0;
+    for word in s.split_whitespace() {
+        if chars > 60 {
+            break;
+        }
+        if chars > 0 {
+            t.push(' ');
+            chars += 1;
+        }
+        t.push_str(word);
+        chars += word.chars().count();
+    }
+    if chars > 60 {
         let cut: String = t.chars().take(57).collect();
         format!("{cut}...")
     } else {
         t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::one_line;
+
+    /// The folding as first written: all words joined, then cut.
+    fn reference(s: &str) -> String {
+        let t = s.split_whitespace().collect::<Vec<_>>().join(" ");
+        if t.chars().count() > 60 {
+            format!("{}...", t.chars().take(57).collect::<String>())
+        } else {
+            t
+        }
+    }
+
+    /// Stopping early gives the row the whole fold gave, at and around the cut.
+    #[test]
+    fn one_line_folds_as_the_whole_text_would() {
+        let long = "law x {\n    space joint;\n    rate 1 kHz;  // a comment\n".repeat(5);
+        let mut cases = vec![
+            String::new(),
+            "  a  ".into(),
+            "tau_act = Kp * (zd - z)".into(),
+            long,
+            "é".repeat(70),
+        ];
+        for n in 55..66 {
+            cases.push("x".repeat(n));
+            cases.push(format!("{} {}", "y".repeat(n - 10), "z".repeat(9)));
+            cases.push(format!("{}\n\t{}", "ü".repeat(n / 2), "w".repeat(n / 2)));
+        }
+        for c in &cases {
+            assert_eq!(one_line(c), reference(c), "{c:?}");
+        }
     }
 }
