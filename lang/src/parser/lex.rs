@@ -49,15 +49,28 @@ pub fn is_ident_char(c: char) -> bool {
 }
 
 /// Skips whitespace and comments (`#`, `//` and `///` alike) and returns the rest.
+///
+/// Every token helper starts here, several times per token as the precedence levels
+/// try their operators, and mostly at a token already or after one space; so the scan
+/// is a plain `str::find` and the input is sliced only when something was skipped
+/// (each slice of a located span counts the newlines it passes).
 pub fn sp(mut i: In) -> PResult<()> {
     loop {
-        let (rest, _) = take_while::<_, _, PError>(char::is_whitespace)(i)?;
-        i = rest;
         let frag = *i.fragment();
-        if frag.starts_with('#') || frag.starts_with("//") {
-            let len = frag.find('\n').unwrap_or(frag.len());
-            i = i.slice(len..);
+        let skip = frag
+            .find(|c: char| !c.is_whitespace())
+            .unwrap_or(frag.len());
+        let rest = &frag[skip..];
+        let comment = if rest.starts_with('#') || rest.starts_with("//") {
+            rest.find('\n').unwrap_or(rest.len())
         } else {
+            0
+        };
+        if skip + comment == 0 {
+            return Ok((i, ()));
+        }
+        i = i.slice(skip + comment..);
+        if comment == 0 {
             return Ok((i, ()));
         }
     }
