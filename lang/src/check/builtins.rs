@@ -119,7 +119,7 @@ impl Cx<'_> {
             )
         };
         if let Some(b) = unary_builtin(name) {
-            self.want_real(&a[0], &format!("`{name}`"))?;
+            self.want_real(&a[0], format_args!("`{name}`"))?;
             if !elementwise(&a[0].ty) {
                 return self.bad_arg(name, &a[0], "a scalar, vector or dense matrix");
             }
@@ -136,14 +136,19 @@ impl Cx<'_> {
                 };
                 let mut acc = a[0].clone();
                 for t in a {
-                    self.want_real(t, &format!("`{name}`"))?;
+                    self.want_real(t, format_args!("`{name}`"))?;
                     if !elementwise(&t.ty) {
                         return self.bad_arg(name, t, "scalars, vectors or dense matrices");
                     }
                 }
                 for t in &a[1..] {
-                    let ty =
-                        self.elementwise(&format!("combine in `{name}`"), span, &acc, t, false)?;
+                    let ty = self.elementwise(
+                        format_args!("combine in `{name}`"),
+                        span,
+                        &acc,
+                        t,
+                        false,
+                    )?;
                     acc = TExpr { ty, ..acc };
                 }
                 Some((b, acc.ty))
@@ -157,7 +162,7 @@ impl Cx<'_> {
             }
             "dot" | "cross" => self.dot_cross(name, a, span),
             "any" | "all" => {
-                self.want_bool(&a[0], &format!("`{name}`"))?;
+                self.want_bool(&a[0], format_args!("`{name}`"))?;
                 let b = if name == "any" {
                     Builtin::Any
                 } else {
@@ -182,7 +187,7 @@ impl Cx<'_> {
 
     fn dot_cross(&mut self, name: &str, a: &[TExpr], span: Span) -> Option<(Builtin, Ty)> {
         for t in a {
-            self.want_real(t, &format!("`{name}`"))?;
+            self.want_real(t, format_args!("`{name}`"))?;
             if !matches!(t.ty.shape, Shape::Vec { .. }) {
                 return self.bad_arg(name, t, "vectors");
             }
@@ -192,7 +197,13 @@ impl Cx<'_> {
                 return self.bad_arg(name, t, "3-vectors");
             }
         }
-        let ty = self.elementwise(&format!("combine in `{name}`"), span, &a[0], &a[1], false)?;
+        let ty = self.elementwise(
+            format_args!("combine in `{name}`"),
+            span,
+            &a[0],
+            &a[1],
+            false,
+        )?;
         if name == "dot" {
             Some((Builtin::Dot, Ty::scalar()))
         } else {

@@ -8,6 +8,7 @@ use crate::checked::{TExpr, TExprKind};
 use crate::diagnostic::Diagnostic;
 use crate::span::Span;
 use crate::types::{Elem, Shape, Space, Ty};
+use std::fmt::Display;
 
 /// The symbol of a binary operator as written.
 pub fn op_symbol(op: BinOp) -> &'static str {
@@ -143,8 +144,9 @@ impl Cx<'_> {
         None
     }
 
-    /// Reports E0071 unless `t` is real.
-    pub fn want_real(&mut self, t: &TExpr, what: &str) -> Option<()> {
+    /// Reports E0071 unless `t` is real. `what` is formatted only for the report: the
+    /// check runs for every operand, so callers pass `format_args!`, not a `String`.
+    pub fn want_real(&mut self, t: &TExpr, what: impl Display) -> Option<()> {
         if t.ty.elem == Elem::Real {
             return Some(());
         }
@@ -160,8 +162,8 @@ impl Cx<'_> {
         None
     }
 
-    /// Reports E0070 unless `t` is a bool.
-    pub fn want_bool(&mut self, t: &TExpr, what: &str) -> Option<()> {
+    /// Reports E0070 unless `t` is a bool (`what` as for [`Cx::want_real`]).
+    pub fn want_bool(&mut self, t: &TExpr, what: impl Display) -> Option<()> {
         if t.ty.elem == Elem::Bool {
             return Some(());
         }
@@ -178,7 +180,7 @@ impl Cx<'_> {
     }
 
     /// Reports E0050: operands of `what` whose shapes do not fit.
-    fn shape_clash(&mut self, what: &str, at: Span, l: &TExpr, r: &TExpr) {
+    fn shape_clash(&mut self, what: impl Display, at: Span, l: &TExpr, r: &TExpr) {
         self.error(
             Diagnostic::error(
                 "E0050",
@@ -196,13 +198,13 @@ impl Cx<'_> {
         let ty = match op {
             BinOp::Add | BinOp::Sub => {
                 let verb = if op == BinOp::Add { "add" } else { "subtract" };
-                self.want_real(&l, &format!("`{}`", op_symbol(op)))?;
-                self.want_real(&r, &format!("`{}`", op_symbol(op)))?;
+                self.want_real(&l, format_args!("`{}`", op_symbol(op)))?;
+                self.want_real(&r, format_args!("`{}`", op_symbol(op)))?;
                 self.elementwise(verb, at, &l, &r, true)?
             }
             BinOp::ElemMul | BinOp::ElemDiv => {
-                self.want_real(&l, &format!("`{}`", op_symbol(op)))?;
-                self.want_real(&r, &format!("`{}`", op_symbol(op)))?;
+                self.want_real(&l, format_args!("`{}`", op_symbol(op)))?;
+                self.want_real(&r, format_args!("`{}`", op_symbol(op)))?;
                 self.elementwise("combine element-wise", at, &l, &r, false)?
             }
             BinOp::Mul => {
@@ -235,8 +237,8 @@ impl Cx<'_> {
                 Ty::boolean(t.shape, t.rows)
             }
             BinOp::And | BinOp::Or => {
-                self.want_bool(&l, &format!("`{}`", op_symbol(op)))?;
-                self.want_bool(&r, &format!("`{}`", op_symbol(op)))?;
+                self.want_bool(&l, format_args!("`{}`", op_symbol(op)))?;
+                self.want_bool(&r, format_args!("`{}`", op_symbol(op)))?;
                 let t = self.elementwise("combine", at, &l, &r, false)?;
                 Ty::boolean(t.shape, t.rows)
             }
@@ -249,7 +251,7 @@ impl Cx<'_> {
     /// combine into a dense matrix (for `+` and `-`).
     pub fn elementwise(
         &mut self,
-        verb: &str,
+        verb: impl Display + Copy,
         at: Span,
         l: &TExpr,
         r: &TExpr,

@@ -61,7 +61,7 @@ impl Cx<'_> {
     /// Reports E0060: `what` (e.g. "add") across two spaces, at `at`, with each operand labelled.
     pub fn space_clash(
         &mut self,
-        what: &str,
+        what: impl std::fmt::Display,
         at: Span,
         a: &TExpr,
         b: &TExpr,
