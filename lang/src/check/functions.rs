@@ -8,7 +8,7 @@ use crate::checked::{FnInstance, FnInstanceId, FnState, FnStateId, TExpr, TExprK
 use crate::diagnostic::Diagnostic;
 use crate::span::Span;
 use crate::types::{Elem, Shape, Ty};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 /// How deeply function calls may nest (a chain of distinct functions).
 const MAX_CALL_DEPTH: u32 = 32;
@@ -77,7 +77,7 @@ impl Cx<'_> {
             return None;
         }
         let targs: Vec<TExpr> = targs.into_iter().collect::<Option<_>>()?;
-        let mut bind = HashMap::new();
+        let mut bind = FxHashMap::default();
         let mut tys = Vec::new();
         for (p, a) in def.params.iter().zip(&targs) {
             tys.push(self.match_param(p, a, &mut bind));
@@ -99,7 +99,7 @@ impl Cx<'_> {
         &mut self,
         p: &ast::Param,
         a: &TExpr,
-        bind: &mut HashMap<String, usize>,
+        bind: &mut FxHashMap<String, usize>,
     ) -> Option<Ty> {
         let mismatch = |cx: &mut Self, why: String| {
             cx.error(
@@ -163,7 +163,7 @@ impl Cx<'_> {
     fn instance(
         &mut self,
         def: &ast::FnDef,
-        bind: HashMap<String, usize>,
+        bind: FxHashMap<String, usize>,
         tys: Vec<Ty>,
         span: Span,
     ) -> Option<(FnInstanceId, Ty)> {
@@ -203,7 +203,7 @@ impl Cx<'_> {
     fn instantiate(
         &mut self,
         def: &ast::FnDef,
-        bind: HashMap<String, usize>,
+        bind: FxHashMap<String, usize>,
         tys: Vec<Ty>,
     ) -> Option<FnInstance> {
         let mut sc = Scope::new(Sizes::Fn(bind));
@@ -423,7 +423,7 @@ impl Cx<'_> {
         {
             return;
         }
-        let mut bind = HashMap::new();
+        let mut bind = FxHashMap::default();
         for p in &def.params {
             for s in shape_sizes(&p.ty.shape) {
                 if let SizeExpr::Var(id) = s {
@@ -445,7 +445,7 @@ impl Cx<'_> {
 
     /// Marks every function on a call cycle as recursive and reports each cycle once.
     pub(super) fn find_recursion(&mut self) {
-        let mut calls: HashMap<String, Vec<(String, Span)>> = HashMap::new();
+        let mut calls: FxHashMap<String, Vec<(String, Span)>> = FxHashMap::default();
         for (name, e) in &self.fns {
             let mut out = Vec::new();
             for item in &e.def.body {
@@ -535,10 +535,10 @@ fn called(e: &Expr, out: &mut Vec<(String, Span)>) {
 
 /// A call path from `start` back to itself (each step with its call span), if any.
 fn cycle_from(
-    calls: &HashMap<String, Vec<(String, Span)>>,
+    calls: &FxHashMap<String, Vec<(String, Span)>>,
     start: &str,
 ) -> Option<Vec<(String, Span)>> {
-    let mut parent: HashMap<&str, (&str, Span)> = HashMap::new();
+    let mut parent: FxHashMap<&str, (&str, Span)> = FxHashMap::default();
     let mut queue = std::collections::VecDeque::from([start]);
     while let Some(f) = queue.pop_front() {
         for (g, at) in calls.get(f).into_iter().flatten() {

@@ -21,7 +21,8 @@ use crate::diagnostic::Diagnostic;
 use crate::span::{FileId, SourceMap, Span};
 use crate::types::{Space, Ty};
 use crate::{Checked, Options};
-use std::collections::{BTreeMap, HashMap};
+use rustc_hash::FxHashMap;
+use std::collections::BTreeMap;
 
 /// What a name in a body refers to.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,14 +52,14 @@ pub(crate) enum Sizes {
     /// By the options (`n` defaults to 6).
     Law,
     /// By the arguments of a function call.
-    Fn(HashMap<String, usize>),
+    Fn(FxHashMap<String, usize>),
 }
 
 /// The names visible in one body (a law, or one function instance).
 #[derive(Clone, Debug)]
 pub(crate) struct Scope {
     pub vars: Vec<Var>,
-    pub index: HashMap<String, usize>,
+    pub index: FxHashMap<String, usize>,
     pub sizes: Sizes,
     pub next_local: u32,
 }
@@ -67,7 +68,7 @@ impl Scope {
     pub fn new(sizes: Sizes) -> Scope {
         Scope {
             vars: Vec::new(),
-            index: HashMap::new(),
+            index: FxHashMap::default(),
             sizes,
             next_local: 0,
         }
@@ -106,9 +107,9 @@ pub(crate) struct Cx<'a> {
     pub diags: Vec<Diagnostic>,
     pub law_space: Space,
     pub used_sizes: BTreeMap<String, usize>,
-    pub fns: HashMap<String, FnEntry<'a>>,
+    pub fns: FxHashMap<String, FnEntry<'a>>,
     pub instances: Vec<FnInstance>,
-    pub memo: HashMap<InstanceKey, Option<(FnInstanceId, Ty)>>,
+    pub memo: FxHashMap<InstanceKey, Option<(FnInstanceId, Ty)>>,
     pub call_depth: u32,
 }
 
@@ -161,9 +162,9 @@ pub fn run_with(
         diags: Vec::new(),
         law_space: Space::Any,
         used_sizes: BTreeMap::new(),
-        fns: HashMap::new(),
+        fns: FxHashMap::default(),
         instances: Vec::new(),
-        memo: HashMap::new(),
+        memo: FxHashMap::default(),
         call_depth: 0,
     };
     for (lib, lib_diags) in libs {
@@ -332,7 +333,7 @@ const BUDGET_UNITS: &[&str] = &[
 impl Cx<'_> {
     /// Checks `space` and `rate` (required, once) and `budget` (at most once).
     fn header(&mut self, law: &ast::Law) -> Header {
-        let mut first: HashMap<&str, Span> = HashMap::new();
+        let mut first: FxHashMap<&str, Span> = FxHashMap::default();
         let mut h = Header {
             space: None,
             rate: None,
