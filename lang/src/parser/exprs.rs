@@ -1,7 +1,7 @@
 //! Expressions, by precedence from loosest to tightest: `if`, `or`, `and`, `not`,
 //! comparisons, `+ -`, `* / .* ./`, unary `-`, postfix `'` and `[…]`, atoms.
 
-use super::lex::{ident, kw, number, pos, sym, word};
+use super::lex::{ident, kw, number, pos, sp, sym, word};
 use super::types::size;
 use super::{cut, In, PError, PResult, MAX_DEPTH};
 use crate::ast::{BinOp, Expr, ExprKind, IndexArg, UnOp};
@@ -26,6 +26,9 @@ pub fn expr(i: In) -> PResult<Expr> {
 
 /// `if_expr = "if" expr "then" expr "else" expr | or_expr`
 fn if_expr(i: In) -> PResult<Expr> {
+    // Every rule below begins by skipping white space; doing it once here makes that a
+    // no-op for the keywords and symbols tried on the way down to the first atom.
+    let (i, _) = sp(i)?;
     let Ok((i, start)) = kw("if")(i) else {
         return or_expr(i);
     };
@@ -42,6 +45,10 @@ fn if_expr(i: In) -> PResult<Expr> {
 }
 
 /// Builds a left-associated chain `next (op next)*` for the operators `ops`.
+///
+/// The white space before the operator is skipped once for all of them (`sym` and `kw`
+/// skip it again, at no cost then); when none matches, the chain ends where `next`
+/// did, before that white space.
 fn chain<'a>(
     i: In<'a>,
     next: fn(In<'a>) -> PResult<'a, Expr>,
@@ -49,8 +56,9 @@ fn chain<'a>(
 ) -> PResult<'a, Expr> {
     let (mut i, mut lhs) = next(i)?;
     'outer: loop {
+        let (t, _) = sp(i)?;
         for &(s, op, is_kw) in ops {
-            let r = if is_kw { kw(s)(i) } else { sym(s)(i) };
+            let r = if is_kw { kw(s)(t) } else { sym(s)(t) };
             if let Ok((j, _)) = r {
                 let (j, rhs) = cut(next)(j)?;
                 let span = lhs.span.to(rhs.span);
@@ -118,12 +126,15 @@ const CMP_OPS: [(&str, BinOp, bool); 6] = [
 /// `cmp_expr = add_expr (CMP add_expr)?` — comparisons do not chain.
 fn cmp_expr(i: In) -> PResult<Expr> {
     let (i, lhs) = add_expr(i)?;
+    // White space skipped once for the six operators, as in `chain`.
+    let (t, _) = sp(i)?;
     for (s, op, _) in CMP_OPS {
-        if let Ok((j, _)) = sym(s)(i) {
+        if let Ok((j, _)) = sym(s)(t) {
             let (j, rhs) = cut(add_expr)(j)?;
+            let (u, _) = sp(j)?;
             if let Some(at) = CMP_OPS
                 .iter()
-                .find_map(|(s, _, _)| sym(s)(j).ok().map(|r| r.1))
+                .find_map(|(s, _, _)| sym(s)(u).ok().map(|r| r.1))
             {
                 return Err(nom::Err::Failure(PError::at(
                     at,
@@ -166,6 +177,8 @@ fn mul_expr(i: In) -> PResult<Expr> {
 
 /// `unary = "-" unary | postfix`
 fn unary(i: In) -> PResult<Expr> {
+    // Skipped once for `-` and everything `atom` tries (see `if_expr`).
+    let (i, _) = sp(i)?;
     let Ok((j, start)) = sym("-")(i) else {
         return postfix(i);
     };
@@ -179,11 +192,13 @@ fn unary(i: In) -> PResult<Expr> {
 fn postfix(i: In) -> PResult<Expr> {
     let (mut i, mut e) = atom(i)?;
     loop {
-        if let Ok((j, at)) = sym("'")(i) {
+        // Skipped once for both postfix operators, as in `chain`.
+        let (t, _) = sp(i)?;
+        if let Ok((j, at)) = sym("'")(t) {
             let span = e.span.to(j.extra.span(at, at + 1));
             e = j.extra.mk(ExprKind::Transpose(Box::new(e)), span)?;
             i = j;
-        } else if let Ok((j, _)) = sym("[")(i) {
+        } else if let Ok((j, _)) = sym("[")(t) {
             let (j, args) = cut(index_args)(j)?;
             let (j, end) = cut(sym("]"))(j)?;
             let span = e.span.to(j.extra.span(end, end + 1));
