@@ -37,6 +37,7 @@ use cranelift_codegen::Context;
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
 use cranelift_jit::{JITBuilder, JITModule};
 use cranelift_module::{default_libcall_names, FuncId, Linkage, Module};
+use std::cell::RefCell;
 use translate::Translator;
 
 /// The native signature of a compiled kernel.
@@ -192,24 +193,51 @@ fn discard(module: JITModule) {
     unsafe { module.free_memory() };
 }
 
+thread_local! {
+    /// The Cranelift context of this thread's last compile, kept for the next one.
+    ///
+    /// A context holds only scratch memory once cleared (the function being built,
+    /// its CFG and dominator tree, the register allocator's working set), and
+    /// Cranelift is meant to be handed the same one again: the next compile then
+    /// starts with vectors of the right size instead of growing them one reallocation
+    /// at a time. The module, and so the kernel's code, is still fresh per compile.
+    static CONTEXT: RefCell<Option<Context>> = const { RefCell::new(None) };
+}
+
 /// Compiles `p` at `tier` into a fresh module; returns the module and the kernel's
 /// entry point.
 pub(crate) fn compile(p: &Program, tier: Tier) -> Result<(JITModule, KernelFn), InternalError> {
-    let mut module = new_module(tier)?;
-    let mut ctx = module.make_context();
-    let result = build(&mut module, &mut ctx, p, tier).and_then(|id| {
-        module.define_function(id, &mut ctx).map_err(|e| {
+    let module = new_module(tier)?;
+    let mut ctx = CONTEXT
+        .with(|c| c.borrow_mut().take())
+        .unwrap_or_else(|| module.make_context());
+    // The context's own signature is the module's default calling convention again.
+    module.clear_context(&mut ctx);
+    let result = compile_in(module, &mut ctx, p, tier);
+    CONTEXT.with(|c| *c.borrow_mut() = Some(ctx));
+    result
+}
+
+/// [`compile`] with a cleared context, which it leaves cleared.
+fn compile_in(
+    mut module: JITModule,
+    ctx: &mut Context,
+    p: &Program,
+    tier: Tier,
+) -> Result<(JITModule, KernelFn), InternalError> {
+    let result = build(&mut module, ctx, p, tier).and_then(|id| {
+        module.define_function(id, ctx).map_err(|e| {
             internal(
                 &format!("Cranelift rejected `{}` ({} tier)", p.name, tier.name()),
                 format!("{e:?}"),
             )
         })?;
-        module.clear_context(&mut ctx);
         module
             .finalize_definitions()
             .map_err(|e| internal("finalizing", e))?;
         Ok(module.get_finalized_function(id))
     });
+    module.clear_context(ctx);
     match result {
         Ok(ptr) => {
             // SAFETY: `ptr` is the finalized code of a function declared with exactly the
