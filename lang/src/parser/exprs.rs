@@ -29,6 +29,9 @@ fn if_expr(i: In) -> PResult<Expr> {
     // Every rule below begins by skipping white space; doing it once here makes that a
     // no-op for the keywords and symbols tried on the way down to the first atom.
     let (i, _) = sp(i)?;
+    if !starts_like(i, "if") {
+        return or_expr(i);
+    }
     let Ok((i, start)) = kw("if")(i) else {
         return or_expr(i);
     };
@@ -58,6 +61,9 @@ fn chain<'a>(
     'outer: loop {
         let (t, _) = sp(i)?;
         for &(s, op, is_kw) in ops {
+            if !starts_like(t, s) {
+                continue;
+            }
             let r = if is_kw { kw(s)(t) } else { sym(s)(t) };
             if let Ok((j, _)) = r {
                 let (j, rhs) = cut(next)(j)?;
@@ -85,6 +91,10 @@ fn and_expr(i: In) -> PResult<Expr> {
 
 /// `not_expr = "not" not_expr | cmp_expr`
 fn not_expr(i: In) -> PResult<Expr> {
+    let (i, _) = sp(i)?;
+    if !starts_like(i, "not") {
+        return cmp_expr(i);
+    }
     let Ok((j, start)) = kw("not")(i) else {
         return cmp_expr(i);
     };
@@ -92,6 +102,13 @@ fn not_expr(i: In) -> PResult<Expr> {
     let span = j.extra.span(start, a.span.end as usize);
     let e = j.extra.mk(ExprKind::Unary(UnOp::Not, Box::new(a)), span)?;
     Ok((j, e))
+}
+
+/// Whether the text at `t` (white space already skipped) begins with the first byte
+/// of `token`: a cheap test before trying a symbol or keyword, which after an operand
+/// is mostly not there.
+fn starts_like(t: In, token: &str) -> bool {
+    t.fragment().as_bytes().first() == token.as_bytes().first()
 }
 
 /// Runs `p` one nesting level deeper (for the prefix operators, which recurse).
@@ -128,7 +145,7 @@ fn cmp_expr(i: In) -> PResult<Expr> {
     let (i, lhs) = add_expr(i)?;
     // White space skipped once for the six operators, as in `chain`.
     let (t, _) = sp(i)?;
-    for (s, op, _) in CMP_OPS {
+    for (s, op, _) in CMP_OPS.into_iter().filter(|(s, _, _)| starts_like(t, s)) {
         if let Ok((j, _)) = sym(s)(t) {
             let (j, rhs) = cut(add_expr)(j)?;
             let (u, _) = sp(j)?;
@@ -179,6 +196,9 @@ fn mul_expr(i: In) -> PResult<Expr> {
 fn unary(i: In) -> PResult<Expr> {
     // Skipped once for `-` and everything `atom` tries (see `if_expr`).
     let (i, _) = sp(i)?;
+    if !starts_like(i, "-") {
+        return postfix(i);
+    }
     let Ok((j, start)) = sym("-")(i) else {
         return postfix(i);
     };
@@ -194,6 +214,9 @@ fn postfix(i: In) -> PResult<Expr> {
     loop {
         // Skipped once for both postfix operators, as in `chain`.
         let (t, _) = sp(i)?;
+        if !starts_like(t, "'") && !starts_like(t, "[") {
+            return Ok((i, e));
+        }
         if let Ok((j, at)) = sym("'")(t) {
             let span = e.span.to(j.extra.span(at, at + 1));
             e = j.extra.mk(ExprKind::Transpose(Box::new(e)), span)?;
@@ -247,22 +270,35 @@ fn index_arg(i: In) -> PResult<IndexArg> {
 
 /// `atom = number | "true" | "false" | call | ident | "(" expr ")" | "[" matrix "]"`
 fn atom(i: In) -> PResult<Expr> {
-    let (_, start) = pos(i)?;
-    if let Ok((j, (v, span))) = number(i) {
-        return Ok((j, j.extra.mk(ExprKind::Number(v), span)?));
+    // Each alternative is tried only if it can begin with the next byte.
+    let (i, start) = pos(i)?;
+    let numeric = i
+        .fragment()
+        .as_bytes()
+        .first()
+        .is_some_and(|b| b.is_ascii_digit() || *b == b'.');
+    if numeric {
+        if let Ok((j, (v, span))) = number(i) {
+            return Ok((j, j.extra.mk(ExprKind::Number(v), span)?));
+        }
     }
     for (w, b) in [("true", true), ("false", false)] {
+        if !starts_like(i, w) {
+            continue;
+        }
         if let Ok((j, at)) = kw(w)(i) {
             let span = j.extra.span(at, at + w.len());
             return Ok((j, j.extra.mk(ExprKind::Bool(b), span)?));
         }
     }
-    if let Ok((j, _)) = sym("(")(i) {
+    if starts_like(i, "(") {
+        let (j, _) = sym("(")(i)?;
         let (j, e) = cut(expr)(j)?;
         let (j, _) = cut(sym(")"))(j)?;
         return Ok((j, e));
     }
-    if let Ok((j, _)) = sym("[")(i) {
+    if starts_like(i, "[") {
+        let (j, _) = sym("[")(i)?;
         return cut(|j| matrix(j, start))(j);
     }
     // `diag` is a type keyword and also the builtin `diag(v)`.
