@@ -21,7 +21,9 @@ use crate::error::InternalError;
 use crate::interp::math;
 use crate::ir::{BinaryOp, Buffer, CmpOp, Inst, Program, UnaryOp, Value};
 use cranelift_codegen::ir::condcodes::FloatCC;
-use cranelift_codegen::ir::{types, AbiParam, FuncRef, InstBuilder, MemFlagsData};
+use cranelift_codegen::ir::{
+    types, AbiParam, FuncRef, InstBuilder, MemFlags, MemFlagsData, Opcode,
+};
 use cranelift_frontend::FunctionBuilder;
 use cranelift_jit::JITModule;
 use cranelift_module::{Linkage, Module};
@@ -51,6 +53,9 @@ pub struct Translator<'a, 'b> {
     pub(super) gathered: HashMap<(Value, Value), ClifValue>,
     /// With [`Style::one_load_per_word`], the value loaded from each input word.
     input_words: Option<Vec<Option<ClifValue>>>,
+    /// The interned flags of scalar input and state loads, once the first is emitted
+    /// (see [`Translator::translate_load`]).
+    load_flags: [Option<MemFlags>; 2],
 }
 
 /// How a program is translated: the choices that trade compile time against kernel
@@ -134,6 +139,7 @@ impl<'a, 'b> Translator<'a, 'b> {
             input_words: style
                 .one_load_per_word
                 .then(|| vec![None; p.layout.input_len as usize]),
+            load_flags: [None; 2],
         }
     }
 
@@ -374,22 +380,47 @@ impl<'a, 'b> Translator<'a, 'b> {
             .ok_or_else(|| format!("word offset {offset} too large for a load immediate"))
     }
 
+    /// A scalar load of word `offset` of `buf`.
+    ///
+    /// Built with the `Load` format constructor and flags interned once per function:
+    /// the `load` builder interns its flags again for every load, hashing them with
+    /// SipHash (0.2–0.3% of a quick compile of the large laws). The instruction is
+    /// the same.
     pub(super) fn translate_load(&mut self, buf: Buffer, offset: u32) -> Result<ClifValue, String> {
         let off = Self::byte_offset(offset)?;
-        let (base, flags) = match buf {
+        let (base, k, data) = match buf {
             // The input buffer is read-only for the whole call, so its loads may be
             // hoisted or sunk freely (DESIGN §7). At opt_level none the translator
             // itself emits each input word at its first use; the flags state the
             // freedom for any pass that can use it.
             Buffer::Input => (
                 self.inputs,
+                0,
                 MemFlagsData::trusted().with_readonly().with_can_move(),
             ),
             // State is also written this cycle, so its loads stay ordered with stores.
-            Buffer::State => (self.state, MemFlagsData::trusted()),
+            Buffer::State => (self.state, 1, MemFlagsData::trusted()),
             Buffer::Output => return Err("load from the output buffer".into()),
         };
-        Ok(self.builder.ins().load(types::F64, flags, base, off))
+        let flags = match self.load_flags[k] {
+            Some(f) => f,
+            None => {
+                let f = self
+                    .builder
+                    .func
+                    .dfg
+                    .mem_flags
+                    .insert(data)
+                    .map_err(|_| "too many distinct memory flags".to_string())?;
+                self.load_flags[k] = Some(f);
+                f
+            }
+        };
+        let (inst, dfg) =
+            self.builder
+                .ins()
+                .Load(Opcode::Load, types::F64, flags, off.into(), base);
+        Ok(dfg.first_result(inst))
     }
 
     /// The base pointer of a buffer the kernel writes (state or outputs).
