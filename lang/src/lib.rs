@@ -56,6 +56,8 @@ pub fn check(
 #[derive(Clone, Debug, Default)]
 pub struct Library {
     files: Vec<(span::FileId, (ast::File, Vec<diagnostic::Diagnostic>))>,
+    /// Clean instances of its functions, shared by every check against it.
+    instances: check::InstanceCache,
 }
 
 impl Library {
@@ -66,7 +68,10 @@ impl Library {
             .filter(|f| map.files().get(f.0 as usize).is_some())
             .map(|&f| (f, parser::parse_file(map, f)))
             .collect();
-        Library { files }
+        Library {
+            files,
+            instances: check::InstanceCache::default(),
+        }
     }
 }
 

@@ -94,3 +94,34 @@ fn literal_number_is_broadcast_to_the_out_port() {
     assert!(matches!(value.kind, TExprKind::Const(v) if v == 0.0));
     assert_eq!(value.ty.shape, Shape::Vec { len: 6 });
 }
+
+/// Laws checked one after another against one parsed library (whose clean instances
+/// are kept and reused) give the checked laws that fresh libraries give: the same
+/// instances in the same order, including a function that calls another (never
+/// kept, since it names the callee by its index in one law's list).
+#[test]
+fn a_shared_library_checks_as_fresh_ones_do() {
+    let lib = format!(
+        "{INTEGRAL}fn sq(x: vec[k]) -> vec[k] {{\n return x .* x;\n}}\nfn sq_sum(x: vec[k]) -> vec[k] {{\n return sq(x) + integral(x);\n}}\n"
+    );
+    let laws = [
+        law(" feedback z : vec[6];\n model J : mat[6, n];\n out tau_act : vec[n];\n let a = sq(z);\n let b = sq_sum(z[0:3]);\n tau_act = J' * (a + [b; b]);\n"),
+        law(" feedback z : vec[6];\n model J : mat[6, n];\n out tau_act : vec[n];\n let b = sq_sum(z);\n let c = integral(z);\n tau_act = J' * (sq(b) + c);\n"),
+    ];
+    let mut options = Options::default();
+    options.sizes.insert("n".into(), 6);
+    let mut shared_map = SourceMap::new();
+    let law_id = shared_map.add("t.law", laws[0].as_str());
+    let lib_id = shared_map.add("lib.law", lib.as_str());
+    let shared = servolaw_lang::Library::parse(&shared_map, &[lib_id]);
+    for text in laws.iter().chain(&laws) {
+        shared_map.replace(law_id, "t.law", text.as_str());
+        let reused = servolaw_lang::check_with(&shared_map, law_id, &shared, &options);
+        let mut map = SourceMap::new();
+        let l = map.add("t.law", text.as_str());
+        let f = map.add("lib.law", lib.as_str());
+        let fresh = check(&map, l, &[f], &options);
+        assert!(fresh.law.is_some(), "{:?}", fresh.diagnostics);
+        assert_eq!(format!("{reused:?}"), format!("{fresh:?}"));
+    }
+}

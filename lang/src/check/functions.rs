@@ -2,7 +2,7 @@
 //! (like a template): its size variables are bound from the arguments, its parameters
 //! take the arguments' spaces. Recursion, direct or indirect, is rejected up front.
 
-use super::{builtins, resolve::suggest, Cx, Scope, Sizes, Var, VarKind};
+use super::{builtins, resolve::suggest, Cx, InstanceCache, Scope, Sizes, Var, VarKind};
 use crate::ast::{self, Expr, ExprKind, FnItem, ShapeExpr, SizeExpr, Stmt};
 use crate::checked::{FnInstance, FnInstanceId, FnState, FnStateId, TExpr, TExprKind, TStmt};
 use crate::diagnostic::Diagnostic;
@@ -159,7 +159,8 @@ impl Cx<'_> {
         }
     }
 
-    /// The instance of `def` for parameter types `tys`, checking it on first use.
+    /// The instance of `def` for parameter types `tys`, checking it on first use (or
+    /// taking it from the library's [`super::InstanceCache`]).
     fn instance(
         &mut self,
         def: &ast::FnDef,
@@ -167,6 +168,7 @@ impl Cx<'_> {
         tys: Vec<Ty>,
         span: Span,
     ) -> Option<(FnInstanceId, Ty)> {
+        self.instance_refs += 1;
         let key = (def.name.name.clone(), tys.clone());
         if let Some(hit) = self.memo.get(&key) {
             return hit.clone();
@@ -182,9 +184,21 @@ impl Cx<'_> {
             );
             return None;
         }
+        let shared = (def.name.span.file != self.law).then(|| InstanceCache::key(def, &tys));
+        let cached = shared.as_ref().and_then(|k| self.cache.get(k));
+        let (refs, diags) = (self.instance_refs, self.diags.len());
         self.call_depth += 1;
         let errors = self.diags.iter().filter(|d| d.is_error()).count();
-        let inst = self.instantiate(def, bind, tys);
+        let inst = cached.or_else(|| {
+            let inst = self.instantiate(def, bind, tys)?;
+            // Clean and self-contained: the same in any law (see `super::cache`).
+            if self.diags.len() == diags && self.instance_refs == refs {
+                if let Some(k) = shared {
+                    self.cache.insert(k, inst.clone());
+                }
+            }
+            Some(inst)
+        });
         self.call_depth -= 1;
         let failed = self.diags.iter().filter(|d| d.is_error()).count() > errors;
         let result = match inst {

@@ -8,6 +8,7 @@
 
 mod body;
 mod builtins;
+mod cache;
 mod functions;
 mod ports;
 mod resolve;
@@ -21,6 +22,7 @@ use crate::diagnostic::Diagnostic;
 use crate::span::{FileId, SourceMap, Span};
 use crate::types::{Space, Ty};
 use crate::{Checked, Options};
+pub use cache::InstanceCache;
 use rustc_hash::FxHashMap;
 use std::collections::BTreeMap;
 
@@ -111,6 +113,11 @@ pub(crate) struct Cx<'a> {
     pub instances: Vec<FnInstance>,
     pub memo: FxHashMap<InstanceKey, Option<(FnInstanceId, Ty)>>,
     pub call_depth: u32,
+    /// The file being checked: its functions are never taken from `cache`.
+    pub law: FileId,
+    pub cache: &'a InstanceCache,
+    /// How many times an instance was asked for, to tell whether a body calls any.
+    pub instance_refs: u32,
 }
 
 impl Cx<'_> {
@@ -166,6 +173,9 @@ pub fn run_with(
         instances: Vec::new(),
         memo: FxHashMap::default(),
         call_depth: 0,
+        law,
+        cache: &library.instances,
+        instance_refs: 0,
     };
     for (lib, lib_diags) in libs {
         diags.extend(lib_diags.iter().cloned());
