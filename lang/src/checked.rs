@@ -11,6 +11,12 @@ use crate::ast::{BinOp, PortClass, SpaceSpec, UnOp};
 use crate::span::Span;
 use crate::types::Ty;
 use serde::Serialize;
+use std::sync::Arc;
+
+/// Serialises shared instances as the instances themselves.
+fn serialize_shared<S: serde::Serializer>(v: &[Arc<FnInstance>], s: S) -> Result<S::Ok, S::Error> {
+    s.collect_seq(v.iter().map(|f| &**f))
+}
 
 /// Index into [`CheckedLaw::ports`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -42,8 +48,10 @@ pub struct CheckedLaw {
     /// Ports in declaration order.
     pub ports: Vec<Port>,
     pub body: Vec<TStmt>,
-    /// Function instances, callee before caller (no recursion is allowed).
-    pub functions: Vec<FnInstance>,
+    /// Function instances, callee before caller (no recursion is allowed). Shared:
+    /// the library's instance cache may hand the same one to many laws.
+    #[serde(serialize_with = "serialize_shared")]
+    pub functions: Vec<Arc<FnInstance>>,
     pub span: Span,
 }
 

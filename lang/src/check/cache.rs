@@ -16,7 +16,7 @@ use crate::ast;
 use crate::checked::FnInstance;
 use crate::types::Ty;
 use rustc_hash::FxHashMap;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 /// A definition (by address) and the parameter types it was checked for.
 type Key = (usize, Vec<Ty>);
@@ -25,7 +25,7 @@ type Key = (usize, Vec<Ty>);
 /// library's definitions live at other addresses.
 #[derive(Default)]
 pub struct InstanceCache {
-    instances: Mutex<FxHashMap<Key, FnInstance>>,
+    instances: Mutex<FxHashMap<Key, Arc<FnInstance>>>,
 }
 
 impl InstanceCache {
@@ -35,11 +35,11 @@ impl InstanceCache {
 
     /// The instance kept for `key`, if any. A poisoned lock (a panic elsewhere while
     /// it was held) only makes the cache miss.
-    pub(crate) fn get(&self, key: &Key) -> Option<FnInstance> {
+    pub(crate) fn get(&self, key: &Key) -> Option<Arc<FnInstance>> {
         self.instances.lock().ok()?.get(key).cloned()
     }
 
-    pub(crate) fn insert(&self, key: Key, inst: FnInstance) {
+    pub(crate) fn insert(&self, key: Key, inst: Arc<FnInstance>) {
         if let Ok(mut m) = self.instances.lock() {
             m.insert(key, inst);
         }

@@ -9,6 +9,7 @@ use crate::diagnostic::Diagnostic;
 use crate::span::Span;
 use crate::types::{Elem, Shape, Ty};
 use rustc_hash::FxHashMap;
+use std::sync::Arc;
 
 /// How deeply function calls may nest (a chain of distinct functions).
 const MAX_CALL_DEPTH: u32 = 32;
@@ -190,11 +191,11 @@ impl Cx<'_> {
         self.call_depth += 1;
         let errors = self.diags.iter().filter(|d| d.is_error()).count();
         let inst = cached.or_else(|| {
-            let inst = self.instantiate(def, bind, tys)?;
+            let inst = Arc::new(self.instantiate(def, bind, tys)?);
             // Clean and self-contained: the same in any law (see `super::cache`).
             if self.diags.len() == diags && self.instance_refs == refs {
                 if let Some(k) = shared {
-                    self.cache.insert(k, inst.clone());
+                    self.cache.insert(k, Arc::clone(&inst));
                 }
             }
             Some(inst)

@@ -25,6 +25,7 @@ use crate::{Checked, Options};
 pub use cache::InstanceCache;
 use rustc_hash::FxHashMap;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 /// What a name in a body refers to.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -110,7 +111,7 @@ pub(crate) struct Cx<'a> {
     pub law_space: Space,
     pub used_sizes: BTreeMap<String, usize>,
     pub fns: FxHashMap<String, FnEntry<'a>>,
-    pub instances: Vec<FnInstance>,
+    pub instances: Vec<Arc<FnInstance>>,
     pub memo: FxHashMap<InstanceKey, Option<(FnInstanceId, Ty)>>,
     pub call_depth: u32,
     /// The file being checked: its functions are never taken from `cache`.
