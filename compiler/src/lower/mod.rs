@@ -33,11 +33,25 @@ pub fn lower(law: &CheckedLaw, map: &SourceMap) -> Program {
 /// `if` becomes carry its span in [`Program::spans`], so the cost of each branch can be
 /// found again in the optimised program ([`crate::counts::branches`]).
 pub fn lower_with_conditionals(law: &CheckedLaw, map: &SourceMap) -> (Program, Vec<Span>) {
-    let mut l = Lowerer::new(law, map);
+    let cse = RECYCLED_CSE
+        .with(|t| t.borrow_mut().take())
+        .unwrap_or_default();
+    let mut l = Lowerer::new(law, map, cse);
     l.layout_ports();
     l.body(&law.body);
     let conditionals = std::mem::take(&mut l.conditionals);
-    (l.finish(), conditionals)
+    let (program, mut cse) = l.finish();
+    cse.clear();
+    RECYCLED_CSE.with(|t| *t.borrow_mut() = Some(cse));
+    (program, conditionals)
+}
+
+thread_local! {
+    /// The hash-consing table of this thread's last lowering, emptied, for the next.
+    /// It grows to a few thousand entries for the large laws, and growing it from
+    /// empty (nine rehashes for hybrid) was a seventh of the lowering's time.
+    static RECYCLED_CSE: std::cell::RefCell<Option<crate::passes::cse::Table>> =
+        const { std::cell::RefCell::new(None) };
 }
 
 /// The buffer positions `(row, col)` of a shape's stored words, in storage order.
@@ -103,7 +117,7 @@ pub(crate) struct Lowerer<'a> {
 }
 
 impl<'a> Lowerer<'a> {
-    fn new(law: &'a CheckedLaw, map: &'a SourceMap) -> Lowerer<'a> {
+    fn new(law: &'a CheckedLaw, map: &'a SourceMap, cse: crate::passes::cse::Table) -> Lowerer<'a> {
         let mut l = Lowerer {
             law,
             map,
@@ -119,7 +133,7 @@ impl<'a> Lowerer<'a> {
             deferred: Vec::new(),
             named: Vec::new(),
             conditionals: Vec::new(),
-            cse: crate::passes::cse::Table::default(),
+            cse,
         };
         l.begin_term(law.name.clone(), law.span);
         l
@@ -431,12 +445,13 @@ impl<'a> Lowerer<'a> {
         ret.unwrap_or_else(|| Arr::filled(ty.shape.rows(), ty.shape.cols(), E::Zero))
     }
 
-    fn finish(mut self) -> Program {
+    /// The program, and the emptied-out hash-consing table for reuse.
+    fn finish(mut self) -> (Program, crate::passes::cse::Table) {
         self.begin_term("state updates".into(), self.law.span);
         for (offset, shape, value) in std::mem::take(&mut self.deferred) {
             self.store_shaped(Buffer::State, offset, &shape, &value, Elem::Real);
         }
-        Program {
+        let program = Program {
             name: self.law.name.clone(),
             rate_hz: self.law.rate_hz,
             insts: self.insts,
@@ -445,7 +460,8 @@ impl<'a> Lowerer<'a> {
             terms: self.terms,
             layout: self.layout,
             named: self.named,
-        }
+        };
+        (program, self.cse)
     }
 }
 

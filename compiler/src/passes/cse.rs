@@ -80,6 +80,11 @@ impl Table {
         }
     }
 
+    /// Forgets every instruction, keeping the memory for the next program.
+    pub fn clear(&mut self) {
+        self.seen.clear();
+    }
+
     /// The value of an earlier instruction equal to `inst`, if any; otherwise records
     /// that `inst` will be the value `next` and returns `None`. One hash and one probe
     /// per instruction.
