@@ -59,12 +59,27 @@ fn arg_ty(p: &Program, at: usize, v: Value) -> Result<IrType, String> {
         .ok_or_else(|| format!("uses {v:?}, which is a store"))
 }
 
+/// Checks that operand `v` of instruction `at` is an earlier value of type `want`.
+///
+/// Every operand of every kernel goes through here, so the test is inline and the
+/// message is built out of line, only for a failure.
+#[inline]
 fn expect(p: &Program, at: usize, v: Value, want: IrType) -> Result<(), String> {
-    let got = arg_ty(p, at, v)?;
-    if got == want {
+    let i = v.0 as usize;
+    if i < at && p.insts.get(i).and_then(Inst::ty) == Some(want) {
         Ok(())
     } else {
-        Err(format!("{v:?} is {got:?}, expected {want:?}"))
+        Err(expect_failure(p, at, v, want))
+    }
+}
+
+/// The message of a failed [`expect`].
+#[cold]
+#[inline(never)]
+fn expect_failure(p: &Program, at: usize, v: Value, want: IrType) -> String {
+    match arg_ty(p, at, v) {
+        Ok(got) => format!("{v:?} is {got:?}, expected {want:?}"),
+        Err(e) => e,
     }
 }
 
