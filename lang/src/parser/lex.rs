@@ -5,7 +5,7 @@
 //! (`///`) are skipped like any comment except where [`docs`] collects them.
 
 use super::{In, PError, PResult};
-use nom::bytes::complete::{tag, take_while, take_while1};
+use nom::bytes::complete::{tag, take_while};
 use nom::character::complete::{char, digit1};
 use nom::combinator::{opt, recognize};
 use nom::sequence::{pair, tuple};
@@ -135,15 +135,25 @@ pub fn kw<'a>(w: &'static str) -> impl FnMut(In<'a>) -> PResult<'a, usize> {
 }
 
 /// A raw word (a name or keyword) with its start offset.
+///
+/// Name characters are ASCII, so the word's end is found byte by byte (a non-ASCII
+/// character's first byte ends it, as the character would).
 pub fn word(i: In) -> PResult<(String, usize)> {
     let (i, _) = sp(i)?;
     let start = i.location_offset();
-    let first = i.fragment().chars().next();
-    if !first.is_some_and(|c| c.is_ascii_alphabetic() || c == '_') {
+    let frag = *i.fragment();
+    if !frag
+        .bytes()
+        .next()
+        .is_some_and(|b| b.is_ascii_alphabetic() || b == b'_')
+    {
         return Err(nom::Err::Error(PError::expected(start, "a name")));
     }
-    let (rest, w) = take_while1::<_, _, PError>(is_ident_char)(i)?;
-    Ok((rest, (w.fragment().to_string(), start)))
+    let len = frag
+        .bytes()
+        .position(|b| !is_ident_char(char::from(b)))
+        .unwrap_or(frag.len());
+    Ok((i.slice(len..), (frag[..len].to_string(), start)))
 }
 
 /// `ident = [A-Za-z_][A-Za-z0-9_]*` that is not a keyword.
