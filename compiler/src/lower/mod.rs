@@ -55,15 +55,36 @@ pub fn lower_with_conditionals(
     law: &CheckedLaw,
     map: &SourceMap,
 ) -> Result<(Program, Vec<Span>), TooLarge> {
-    let mut l = Lowerer::new(law, map);
+    let cse = RECYCLED_CSE
+        .with(|t| t.borrow_mut().take())
+        .unwrap_or_default();
+    let mut l = Lowerer::new(law, map, cse);
     l.layout_ports();
     l.body(&law.body);
     let conditionals = std::mem::take(&mut l.conditionals);
-    let p = l.finish();
-    match p.1 {
-        Some(span) => Err(TooLarge { span }),
-        None => Ok((p.0, conditionals)),
+    let (program, too_large, mut cse) = l.finish();
+    // A table grown by a law near MAX_EXPANSION is dropped rather than kept for the
+    // life of the thread.
+    if cse.capacity() <= RECYCLE_AT_MOST {
+        cse.clear();
+        RECYCLED_CSE.with(|t| *t.borrow_mut() = Some(cse));
     }
+    match too_large {
+        Some(span) => Err(TooLarge { span }),
+        None => Ok((program, conditionals)),
+    }
+}
+
+/// The largest hash-consing table (in entries it has room for) kept for the next
+/// lowering; the largest shipped law fills about 1 600.
+const RECYCLE_AT_MOST: usize = 16_384;
+
+thread_local! {
+    /// The hash-consing table of this thread's last lowering, emptied, for the next.
+    /// It grows to a few thousand entries for the large laws, and growing it from
+    /// empty (nine rehashes for hybrid) was a seventh of the lowering's time.
+    static RECYCLED_CSE: std::cell::RefCell<Option<crate::passes::cse::Table>> =
+        const { std::cell::RefCell::new(None) };
 }
 
 /// The buffer positions `(row, col)` of a shape's stored words, in storage order.
@@ -136,7 +157,7 @@ pub(crate) struct Lowerer<'a> {
 }
 
 impl<'a> Lowerer<'a> {
-    fn new(law: &'a CheckedLaw, map: &'a SourceMap) -> Lowerer<'a> {
+    fn new(law: &'a CheckedLaw, map: &'a SourceMap, cse: crate::passes::cse::Table) -> Lowerer<'a> {
         let mut l = Lowerer {
             law,
             map,
@@ -152,7 +173,7 @@ impl<'a> Lowerer<'a> {
             deferred: Vec::new(),
             named: Vec::new(),
             conditionals: Vec::new(),
-            cse: crate::passes::cse::Table::default(),
+            cse,
             steps: 0,
             too_large: None,
         };
@@ -495,14 +516,15 @@ impl<'a> Lowerer<'a> {
         ret.unwrap_or_else(|| Arr::filled(ty.shape.rows(), ty.shape.cols(), E::Zero))
     }
 
-    /// The program, and where the expansion stopped if it grew too large.
-    fn finish(mut self) -> (Program, Option<Span>) {
+    /// The program, where the expansion stopped if it grew too large, and the
+    /// hash-consing table for reuse.
+    fn finish(mut self) -> (Program, Option<Span>, crate::passes::cse::Table) {
         self.begin_term("state updates".into(), self.law.span);
         for (offset, shape, value) in std::mem::take(&mut self.deferred) {
             self.store_shaped(Buffer::State, offset, &shape, &value, Elem::Real);
         }
         let too_large = self.too_large.map(|(span, _)| span);
-        let p = Program {
+        let program = Program {
             name: self.law.name.clone(),
             rate_hz: self.law.rate_hz,
             insts: self.insts,
@@ -512,18 +534,69 @@ impl<'a> Lowerer<'a> {
             layout: self.layout,
             named: self.named,
         };
-        (p, too_large)
+        (program, too_large, self.cse)
     }
 }
 
-/// The first line of a snippet, with runs of white space folded, for report rows.
+/// A snippet on one line, with runs of white space folded, cut to 60 characters (57
+/// and `...`) for report rows.
+///
+/// Words are folded only until the row is known to be too long: the snippet of the
+/// law's own term is the whole law, and folding all of it cost about 1% of a compile.
 fn one_line(s: &str) -> String {
-    let folded: Vec<&str> = s.split_whitespace().collect();
-    let t = folded.join(" ");
-    if t.chars().count() > 60 {
+    let mut t = String::new();
+    let mut chars = 0;
+    for word in s.split_whitespace() {
+        if chars > 60 {
+            break;
+        }
+        if chars > 0 {
+            t.push(' ');
+            chars += 1;
+        }
+        t.push_str(word);
+        chars += word.chars().count();
+    }
+    if chars > 60 {
         let cut: String = t.chars().take(57).collect();
         format!("{cut}...")
     } else {
         t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::one_line;
+
+    /// The folding as first written: all words joined, then cut.
+    fn reference(s: &str) -> String {
+        let t = s.split_whitespace().collect::<Vec<_>>().join(" ");
+        if t.chars().count() > 60 {
+            format!("{}...", t.chars().take(57).collect::<String>())
+        } else {
+            t
+        }
+    }
+
+    /// Stopping early gives the row the whole fold gave, at and around the cut.
+    #[test]
+    fn one_line_folds_as_the_whole_text_would() {
+        let long = "law x {\n    space joint;\n    rate 1 kHz;  // a comment\n".repeat(5);
+        let mut cases = vec![
+            String::new(),
+            "  a  ".into(),
+            "tau_act = Kp * (zd - z)".into(),
+            long,
+            "é".repeat(70),
+        ];
+        for n in 55..66 {
+            cases.push("x".repeat(n));
+            cases.push(format!("{} {}", "y".repeat(n - 10), "z".repeat(9)));
+            cases.push(format!("{}\n\t{}", "ü".repeat(n / 2), "w".repeat(n / 2)));
+        }
+        for c in &cases {
+            assert_eq!(one_line(c), reference(c), "{c:?}");
+        }
     }
 }

@@ -80,6 +80,16 @@ impl Table {
         }
     }
 
+    /// How many instructions the table holds room for.
+    pub fn capacity(&self) -> usize {
+        self.seen.capacity()
+    }
+
+    /// Forgets every instruction, keeping the memory for the next program.
+    pub fn clear(&mut self) {
+        self.seen.clear();
+    }
+
     /// The value of an earlier instruction equal to `inst`, if any; otherwise records
     /// that `inst` will be the value `next` and returns `None`. One hash and one probe
     /// per instruction.

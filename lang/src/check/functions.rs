@@ -2,13 +2,14 @@
 //! (like a template): its size variables are bound from the arguments, its parameters
 //! take the arguments' spaces. Recursion, direct or indirect, is rejected up front.
 
-use super::{builtins, resolve::suggest, Cx, Scope, Sizes, Var, VarKind};
+use super::{builtins, resolve::suggest, Cx, InstanceCache, Scope, Sizes, Var, VarKind};
 use crate::ast::{self, Expr, ExprKind, FnItem, ShapeExpr, SizeExpr, Stmt};
 use crate::checked::{FnInstance, FnInstanceId, FnState, FnStateId, TExpr, TExprKind, TStmt};
 use crate::diagnostic::Diagnostic;
 use crate::span::Span;
 use crate::types::{Elem, Shape, Ty};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
+use std::sync::Arc;
 
 /// How deeply function calls may nest (a chain of distinct functions).
 const MAX_CALL_DEPTH: u32 = 32;
@@ -77,7 +78,7 @@ impl Cx<'_> {
             return None;
         }
         let targs: Vec<TExpr> = targs.into_iter().collect::<Option<_>>()?;
-        let mut bind = HashMap::new();
+        let mut bind = FxHashMap::default();
         let mut tys = Vec::new();
         for (p, a) in def.params.iter().zip(&targs) {
             tys.push(self.match_param(p, a, &mut bind));
@@ -99,7 +100,7 @@ impl Cx<'_> {
         &mut self,
         p: &ast::Param,
         a: &TExpr,
-        bind: &mut HashMap<String, usize>,
+        bind: &mut FxHashMap<String, usize>,
     ) -> Option<Ty> {
         let mismatch = |cx: &mut Self, why: String| {
             cx.error(
@@ -159,14 +160,16 @@ impl Cx<'_> {
         }
     }
 
-    /// The instance of `def` for parameter types `tys`, checking it on first use.
+    /// The instance of `def` for parameter types `tys`, checking it on first use (or
+    /// taking it from the library's [`super::InstanceCache`]).
     fn instance(
         &mut self,
         def: &ast::FnDef,
-        bind: HashMap<String, usize>,
+        bind: FxHashMap<String, usize>,
         tys: Vec<Ty>,
         span: Span,
     ) -> Option<(FnInstanceId, Ty)> {
+        self.instance_refs += 1;
         let key = (def.name.name.clone(), tys.clone());
         if let Some(hit) = self.memo.get(&key) {
             return hit.clone();
@@ -182,9 +185,21 @@ impl Cx<'_> {
             );
             return None;
         }
+        let shared = (def.name.span.file != self.law).then(|| InstanceCache::key(def, &tys));
+        let cached = shared.as_ref().and_then(|k| self.cache.get(k));
+        let (refs, diags) = (self.instance_refs, self.diags.len());
         self.call_depth += 1;
         let errors = self.diags.iter().filter(|d| d.is_error()).count();
-        let inst = self.instantiate(def, bind, tys);
+        let inst = cached.or_else(|| {
+            let inst = Arc::new(self.instantiate(def, bind, tys)?);
+            // Clean and self-contained: the same in any law (see `super::cache`).
+            if self.diags.len() == diags && self.instance_refs == refs {
+                if let Some(k) = shared {
+                    self.cache.insert(k, Arc::clone(&inst));
+                }
+            }
+            Some(inst)
+        });
         self.call_depth -= 1;
         let failed = self.diags.iter().filter(|d| d.is_error()).count() > errors;
         let result = match inst {
@@ -203,7 +218,7 @@ impl Cx<'_> {
     fn instantiate(
         &mut self,
         def: &ast::FnDef,
-        bind: HashMap<String, usize>,
+        bind: FxHashMap<String, usize>,
         tys: Vec<Ty>,
     ) -> Option<FnInstance> {
         let mut sc = Scope::new(Sizes::Fn(bind));
@@ -423,7 +438,7 @@ impl Cx<'_> {
         {
             return;
         }
-        let mut bind = HashMap::new();
+        let mut bind = FxHashMap::default();
         for p in &def.params {
             for s in shape_sizes(&p.ty.shape) {
                 if let SizeExpr::Var(id) = s {
@@ -445,7 +460,7 @@ impl Cx<'_> {
 
     /// Marks every function on a call cycle as recursive and reports each cycle once.
     pub(super) fn find_recursion(&mut self) {
-        let mut calls: HashMap<String, Vec<(String, Span)>> = HashMap::new();
+        let mut calls: FxHashMap<String, Vec<(String, Span)>> = FxHashMap::default();
         for (name, e) in &self.fns {
             let mut out = Vec::new();
             for item in &e.def.body {
@@ -535,10 +550,10 @@ fn called(e: &Expr, out: &mut Vec<(String, Span)>) {
 
 /// A call path from `start` back to itself (each step with its call span), if any.
 fn cycle_from(
-    calls: &HashMap<String, Vec<(String, Span)>>,
+    calls: &FxHashMap<String, Vec<(String, Span)>>,
     start: &str,
 ) -> Option<Vec<(String, Span)>> {
-    let mut parent: HashMap<&str, (&str, Span)> = HashMap::new();
+    let mut parent: FxHashMap<&str, (&str, Span)> = FxHashMap::default();
     let mut queue = std::collections::VecDeque::from([start]);
     while let Some(f) = queue.pop_front() {
         for (g, at) in calls.get(f).into_iter().flatten() {

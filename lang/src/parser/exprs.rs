@@ -1,7 +1,7 @@
 //! Expressions, by precedence from loosest to tightest: `if`, `or`, `and`, `not`,
 //! comparisons, `+ -`, `* / .* ./`, unary `-`, postfix `'` and `[…]`, atoms.
 
-use super::lex::{ident, kw, number, pos, sym, word};
+use super::lex::{ident, kw, number, pos, sp, sym, word};
 use super::types::size;
 use super::{cut, In, PError, PResult, MAX_DEPTH};
 use crate::ast::{BinOp, Expr, ExprKind, IndexArg, UnOp};
@@ -26,6 +26,12 @@ pub fn expr(i: In) -> PResult<Expr> {
 
 /// `if_expr = "if" expr "then" expr "else" expr | or_expr`
 fn if_expr(i: In) -> PResult<Expr> {
+    // Every rule below begins by skipping white space; doing it once here makes that a
+    // no-op for the keywords and symbols tried on the way down to the first atom.
+    let (i, _) = sp(i)?;
+    if !starts_like(i, "if") {
+        return or_expr(i);
+    }
     let Ok((i, start)) = kw("if")(i) else {
         return or_expr(i);
     };
@@ -42,6 +48,10 @@ fn if_expr(i: In) -> PResult<Expr> {
 }
 
 /// Builds a left-associated chain `next (op next)*` for the operators `ops`.
+///
+/// The white space before the operator is skipped once for all of them (`sym` and `kw`
+/// skip it again, at no cost then); when none matches, the chain ends where `next`
+/// did, before that white space.
 fn chain<'a>(
     i: In<'a>,
     next: fn(In<'a>) -> PResult<'a, Expr>,
@@ -49,8 +59,12 @@ fn chain<'a>(
 ) -> PResult<'a, Expr> {
     let (mut i, mut lhs) = next(i)?;
     'outer: loop {
+        let (t, _) = sp(i)?;
         for &(s, op, is_kw) in ops {
-            let r = if is_kw { kw(s)(i) } else { sym(s)(i) };
+            if !starts_like(t, s) {
+                continue;
+            }
+            let r = if is_kw { kw(s)(t) } else { sym(s)(t) };
             if let Ok((j, _)) = r {
                 let (j, rhs) = cut(next)(j)?;
                 let span = lhs.span.to(rhs.span);
@@ -77,6 +91,10 @@ fn and_expr(i: In) -> PResult<Expr> {
 
 /// `not_expr = "not" not_expr | cmp_expr`
 fn not_expr(i: In) -> PResult<Expr> {
+    let (i, _) = sp(i)?;
+    if !starts_like(i, "not") {
+        return cmp_expr(i);
+    }
     let Ok((j, start)) = kw("not")(i) else {
         return cmp_expr(i);
     };
@@ -84,6 +102,13 @@ fn not_expr(i: In) -> PResult<Expr> {
     let span = j.extra.span(start, a.span.end as usize);
     let e = j.extra.mk(ExprKind::Unary(UnOp::Not, Box::new(a)), span)?;
     Ok((j, e))
+}
+
+/// Whether the text at `t` (white space already skipped) begins with the first byte
+/// of `token`: a cheap test before trying a symbol or keyword, which after an operand
+/// is mostly not there.
+fn starts_like(t: In, token: &str) -> bool {
+    t.fragment().as_bytes().first() == token.as_bytes().first()
 }
 
 /// Runs `p` one nesting level deeper (for the prefix operators, which recurse).
@@ -118,12 +143,15 @@ const CMP_OPS: [(&str, BinOp, bool); 6] = [
 /// `cmp_expr = add_expr (CMP add_expr)?` — comparisons do not chain.
 fn cmp_expr(i: In) -> PResult<Expr> {
     let (i, lhs) = add_expr(i)?;
-    for (s, op, _) in CMP_OPS {
-        if let Ok((j, _)) = sym(s)(i) {
+    // White space skipped once for the six operators, as in `chain`.
+    let (t, _) = sp(i)?;
+    for (s, op, _) in CMP_OPS.into_iter().filter(|(s, _, _)| starts_like(t, s)) {
+        if let Ok((j, _)) = sym(s)(t) {
             let (j, rhs) = cut(add_expr)(j)?;
+            let (u, _) = sp(j)?;
             if let Some(at) = CMP_OPS
                 .iter()
-                .find_map(|(s, _, _)| sym(s)(j).ok().map(|r| r.1))
+                .find_map(|(s, _, _)| sym(s)(u).ok().map(|r| r.1))
             {
                 return Err(nom::Err::Failure(PError::at(
                     at,
@@ -166,6 +194,11 @@ fn mul_expr(i: In) -> PResult<Expr> {
 
 /// `unary = "-" unary | postfix`
 fn unary(i: In) -> PResult<Expr> {
+    // Skipped once for `-` and everything `atom` tries (see `if_expr`).
+    let (i, _) = sp(i)?;
+    if !starts_like(i, "-") {
+        return postfix(i);
+    }
     let Ok((j, start)) = sym("-")(i) else {
         return postfix(i);
     };
@@ -179,11 +212,16 @@ fn unary(i: In) -> PResult<Expr> {
 fn postfix(i: In) -> PResult<Expr> {
     let (mut i, mut e) = atom(i)?;
     loop {
-        if let Ok((j, at)) = sym("'")(i) {
+        // Skipped once for both postfix operators, as in `chain`.
+        let (t, _) = sp(i)?;
+        if !starts_like(t, "'") && !starts_like(t, "[") {
+            return Ok((i, e));
+        }
+        if let Ok((j, at)) = sym("'")(t) {
             let span = e.span.to(j.extra.span(at, at + 1));
             e = j.extra.mk(ExprKind::Transpose(Box::new(e)), span)?;
             i = j;
-        } else if let Ok((j, _)) = sym("[")(i) {
+        } else if let Ok((j, _)) = sym("[")(t) {
             let (j, args) = cut(index_args)(j)?;
             let (j, end) = cut(sym("]"))(j)?;
             let span = e.span.to(j.extra.span(end, end + 1));
@@ -232,22 +270,35 @@ fn index_arg(i: In) -> PResult<IndexArg> {
 
 /// `atom = number | "true" | "false" | call | ident | "(" expr ")" | "[" matrix "]"`
 fn atom(i: In) -> PResult<Expr> {
-    let (_, start) = pos(i)?;
-    if let Ok((j, (v, span))) = number(i) {
-        return Ok((j, j.extra.mk(ExprKind::Number(v), span)?));
+    // Each alternative is tried only if it can begin with the next byte.
+    let (i, start) = pos(i)?;
+    let numeric = i
+        .fragment()
+        .as_bytes()
+        .first()
+        .is_some_and(|b| b.is_ascii_digit() || *b == b'.');
+    if numeric {
+        if let Ok((j, (v, span))) = number(i) {
+            return Ok((j, j.extra.mk(ExprKind::Number(v), span)?));
+        }
     }
     for (w, b) in [("true", true), ("false", false)] {
+        if !starts_like(i, w) {
+            continue;
+        }
         if let Ok((j, at)) = kw(w)(i) {
             let span = j.extra.span(at, at + w.len());
             return Ok((j, j.extra.mk(ExprKind::Bool(b), span)?));
         }
     }
-    if let Ok((j, _)) = sym("(")(i) {
+    if starts_like(i, "(") {
+        let (j, _) = sym("(")(i)?;
         let (j, e) = cut(expr)(j)?;
         let (j, _) = cut(sym(")"))(j)?;
         return Ok((j, e));
     }
-    if let Ok((j, _)) = sym("[")(i) {
+    if starts_like(i, "[") {
+        let (j, _) = sym("[")(i)?;
         return cut(|j| matrix(j, start))(j);
     }
     // `diag` is a type keyword and also the builtin `diag(v)`.

@@ -5,7 +5,7 @@
 //! (`///`) are skipped like any comment except where [`docs`] collects them.
 
 use super::{In, PError, PResult};
-use nom::bytes::complete::{tag, take_while, take_while1};
+use nom::bytes::complete::{tag, take_while};
 use nom::character::complete::{char, digit1};
 use nom::combinator::{opt, recognize};
 use nom::sequence::{pair, tuple};
@@ -49,15 +49,28 @@ pub fn is_ident_char(c: char) -> bool {
 }
 
 /// Skips whitespace and comments (`#`, `//` and `///` alike) and returns the rest.
+///
+/// Every token helper starts here, several times per token as the precedence levels
+/// try their operators, and mostly at a token already or after one space; so the scan
+/// is a plain `str::find` and the input is sliced only when something was skipped
+/// (each slice of a located span counts the newlines it passes).
 pub fn sp(mut i: In) -> PResult<()> {
     loop {
-        let (rest, _) = take_while::<_, _, PError>(char::is_whitespace)(i)?;
-        i = rest;
         let frag = *i.fragment();
-        if frag.starts_with('#') || frag.starts_with("//") {
-            let len = frag.find('\n').unwrap_or(frag.len());
-            i = i.slice(len..);
+        let skip = frag
+            .find(|c: char| !c.is_whitespace())
+            .unwrap_or(frag.len());
+        let rest = &frag[skip..];
+        let comment = if rest.starts_with('#') || rest.starts_with("//") {
+            rest.find('\n').unwrap_or(rest.len())
         } else {
+            0
+        };
+        if skip + comment == 0 {
+            return Ok((i, ()));
+        }
+        i = i.slice(skip + comment..);
+        if comment == 0 {
             return Ok((i, ()));
         }
     }
@@ -122,15 +135,25 @@ pub fn kw<'a>(w: &'static str) -> impl FnMut(In<'a>) -> PResult<'a, usize> {
 }
 
 /// A raw word (a name or keyword) with its start offset.
+///
+/// Name characters are ASCII, so the word's end is found byte by byte (a non-ASCII
+/// character's first byte ends it, as the character would).
 pub fn word(i: In) -> PResult<(String, usize)> {
     let (i, _) = sp(i)?;
     let start = i.location_offset();
-    let first = i.fragment().chars().next();
-    if !first.is_some_and(|c| c.is_ascii_alphabetic() || c == '_') {
+    let frag = *i.fragment();
+    if !frag
+        .bytes()
+        .next()
+        .is_some_and(|b| b.is_ascii_alphabetic() || b == b'_')
+    {
         return Err(nom::Err::Error(PError::expected(start, "a name")));
     }
-    let (rest, w) = take_while1::<_, _, PError>(is_ident_char)(i)?;
-    Ok((rest, (w.fragment().to_string(), start)))
+    let len = frag
+        .bytes()
+        .position(|b| !is_ident_char(char::from(b)))
+        .unwrap_or(frag.len());
+    Ok((i.slice(len..), (frag[..len].to_string(), start)))
 }
 
 /// `ident = [A-Za-z_][A-Za-z0-9_]*` that is not a keyword.
