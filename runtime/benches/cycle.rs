@@ -43,13 +43,7 @@ fn bench_law(c: &mut Criterion, law_name: &str, world: bool) {
                 }
                 let _ = s.submit(&cmd);
             }
-            let smp = Sample {
-                q: &q,
-                qd: &qd,
-                wrench: w,
-                tau_theta: None,
-                fresh: true,
-            };
+            let smp = Sample::fresh(&q, &qd, w);
             let t = k as f64 * s.period();
             black_box(s.step(t, black_box(&smp)).tau[0]);
             k += 1;

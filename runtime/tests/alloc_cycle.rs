@@ -21,13 +21,7 @@ use counting_alloc::allocations;
 fn counted_cycle(s: &mut ServoLevel, p: &mut Plant, k: u64) -> u64 {
     let t = k as f64 * s.period();
     let (q, qd, w) = sample(p);
-    let smp = Sample {
-        q: &q,
-        qd: &qd,
-        wrench: w,
-        tau_theta: None,
-        fresh: true,
-    };
+    let smp = Sample::fresh(&q, &qd, w);
     let mut tau = [0.0; 7];
     let n = allocations(|| tau.copy_from_slice(&s.step(t, &smp).tau));
     p.step(&tau, s.period()).expect("plant");

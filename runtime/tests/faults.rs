@@ -25,13 +25,7 @@ fn nan_feedback_is_a_servo_error_in_the_same_cycle_with_gravity_hold() {
     let (mut q, qd, w) = sample(&p);
     let good_q = q;
     q[3] = f64::NAN;
-    let smp = Sample {
-        q: &q,
-        qd: &qd,
-        wrench: w,
-        tau_theta: None,
-        fresh: true,
-    };
+    let smp = Sample::fresh(&q, &qd, w);
     let r = s.step(0.2, &smp).clone();
     assert_eq!(r.status, Status::ServoError(ServoErrorReason::NonFinite));
     // Gravity hold uses g of the last model update (cycle 195, model every 5).

@@ -125,13 +125,7 @@ pub fn cycle(
 ) -> (Vec<f64>, servolaw_runtime::status::Status) {
     let t = k as f64 * s.period();
     let (q, qd, w) = sample(p);
-    let smp = Sample {
-        q: &q,
-        qd: &qd,
-        wrench: w,
-        tau_theta: None,
-        fresh: true,
-    };
+    let smp = Sample::fresh(&q, &qd, w);
     let r = s.step(t, &smp);
     let (tau, status) = (r.tau.to_vec(), r.status);
     p.step(&tau, s.period()).expect("plant step");

@@ -282,13 +282,7 @@ fn fed(
     use servolaw_runtime::world_model::feed::{Feed, Sample};
     let mut feed = Feed::new(robot, space, 1);
     feed.require(wants);
-    let s = Sample {
-        q,
-        qd,
-        wrench: [0.0; 6],
-        tau_theta: None,
-        fresh: true,
-    };
+    let s = Sample::fresh(q, qd, [0.0; 6]);
     feed.update(&s).expect("sample fits");
     feed
 }

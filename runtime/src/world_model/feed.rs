@@ -66,6 +66,19 @@ pub struct Sample<'a> {
     pub fresh: bool,
 }
 
+impl<'a> Sample<'a> {
+    /// A new sample (`fresh`) from a robot that does not sense its joint torques.
+    pub fn fresh(q: &'a [f64], qd: &'a [f64], wrench: [f64; 6]) -> Sample<'a> {
+        Sample {
+            q,
+            qd,
+            wrench,
+            tau_theta: None,
+            fresh: true,
+        }
+    }
+}
+
 /// A sample that does not fit the robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SampleSizeError {
