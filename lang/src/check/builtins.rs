@@ -313,17 +313,11 @@ impl Cx<'_> {
             _ => None,
         };
         if let Some(big) = v.filter(|&v| v > crate::types::MAX_SIZE) {
-            self.error(
-                Diagnostic::error(
-                    "E0029",
-                    format!(
-                        "a size must be at most {}, and this one is {big}",
-                        crate::types::MAX_SIZE
-                    ),
-                    e.span,
-                )
-                .with_label("size too large"),
-            );
+            let var = match &e.kind {
+                ExprKind::Name(id) => Some(id.name.as_str()),
+                _ => None,
+            };
+            self.error(super::resolve::size_too_large(e.span, big, var));
             return None;
         }
         if v.is_none() {

@@ -4,6 +4,7 @@
 use super::{Cx, Scope, Sizes};
 use crate::ast::{ShapeExpr, SizeExpr, SpaceAnnot, SpaceName, TypeExpr};
 use crate::diagnostic::Diagnostic;
+use crate::span::Span;
 use crate::types::{Shape, Space, Ty, MAX_SIZE};
 
 /// The space an `@` annotation names.
@@ -33,20 +34,20 @@ pub fn suggest<'c>(
     }
 }
 
-/// E0029 for a size above [`MAX_SIZE`], saying where a size variable's value came from.
-fn too_large(s: &SizeExpr, v: usize) -> Diagnostic {
+/// E0029 for a size `v` above [`MAX_SIZE`] at `span`; for a size variable (`var`), a
+/// note says where its value came from.
+pub(super) fn size_too_large(span: Span, v: usize, var: Option<&str>) -> Diagnostic {
     let d = Diagnostic::error(
         "E0029",
         format!("a size must be at most {MAX_SIZE}, and this one is {v}"),
-        s.span(),
+        span,
     )
     .with_label("size too large");
-    match s {
-        SizeExpr::Var(id) => d.with_note(format!(
-            "`{}` = {v}, as bound for this check (`--dof` or `--size`, or the robot's joint count)",
-            id.name
+    match var {
+        Some(name) => d.with_note(format!(
+            "`{name}` = {v}, as bound for this check (`--dof` or `--size`, or the robot's joint count)"
         )),
-        SizeExpr::Lit(..) => d,
+        None => d,
     }
 }
 
@@ -107,7 +108,11 @@ impl Cx<'_> {
             return None;
         }
         if v > MAX_SIZE {
-            self.error(too_large(s, v));
+            let var = match s {
+                SizeExpr::Var(id) => Some(id.name.as_str()),
+                SizeExpr::Lit(..) => None,
+            };
+            self.error(size_too_large(s.span(), v, var));
             return None;
         }
         Some(v)
