@@ -28,18 +28,14 @@ impl SizeArgs {
     }
 }
 
-/// Parses `NAME=VALUE`: NAME an identifier, VALUE a size (see [`parse_count`]).
+/// Parses `NAME=VALUE`: NAME a name as the law text writes one, VALUE a size (see
+/// [`parse_count`]).
 fn parse_size(s: &str) -> Result<(String, usize), String> {
     let (name, value) = s
         .split_once('=')
         .ok_or_else(|| format!("`{s}` is not NAME=VALUE"))?;
     let name = name.trim();
-    let ok_name = name
-        .chars()
-        .next()
-        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-    if !ok_name {
+    if !servolaw_lang::parser::is_name(name) {
         return Err(format!("`{name}` is not a valid size name"));
     }
     Ok((name.to_string(), parse_count(value)?))

@@ -43,6 +43,16 @@ pub const KEYWORDS: &[&str] = &[
     "blockdiag",
 ];
 
+/// Whether `s` is a whole name as `ident` accepts it: `[A-Za-z_][A-Za-z0-9_]*`, not a
+/// keyword. For names given outside the text, such as `--size NAME=VALUE`.
+pub fn is_name(s: &str) -> bool {
+    s.chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && s.chars().all(is_ident_char)
+        && !KEYWORDS.contains(&s)
+}
+
 /// Whether `c` may continue a name.
 pub fn is_ident_char(c: char) -> bool {
     c.is_ascii_alphanumeric() || c == '_'

@@ -23,7 +23,7 @@ use nom_locate::LocatedSpan;
 use std::borrow::Cow;
 use std::cell::{Cell, RefCell};
 
-pub use lex::KEYWORDS;
+pub use lex::{is_name, KEYWORDS};
 
 /// The deepest nesting of expressions (parentheses, brackets, operators) accepted.
 pub const MAX_DEPTH: u32 = 256;
