@@ -1,8 +1,9 @@
 //! servolaw's middle and back end: [`servolaw_lang::checked::CheckedLaw`] → scalar
 //! [`ir::Program`] → op counts and budget → interpreter or Cranelift kernel.
 //!
-//! The compiler only accepts checked laws, so it never reports user errors except
-//! budget overruns, which are a property of the lowered code.
+//! The compiler only accepts checked laws, so the only user errors it reports are
+//! properties of the lowered code: a budget overrun (E0100) and a law that expands
+//! past [`lower::MAX_EXPANSION`] (E0104).
 
 pub mod branches;
 pub mod budget;
@@ -26,3 +27,10 @@ pub use jit::Tier;
 pub use kernel::{Backend, Executable, Kernel};
 pub use passes::optimize;
 pub use verify::verify;
+
+/// The largest program, in IR instructions, after whose compile a thread keeps its
+/// scratch memory (the lowering's hash-consing table, the Cranelift context) for the
+/// next compile. The largest shipped law has about 1 600; a law near
+/// [`lower::MAX_EXPANSION`] would otherwise leave hundreds of MB on the compile worker
+/// for the rest of the process.
+pub(crate) const KEEP_SCRATCH_UP_TO: usize = 16_384;

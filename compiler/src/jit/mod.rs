@@ -194,7 +194,8 @@ fn discard(module: JITModule) {
 }
 
 thread_local! {
-    /// The Cranelift context of this thread's last compile, kept for the next one.
+    /// The Cranelift context of this thread's last compile (of a program of up to
+    /// [`crate::KEEP_SCRATCH_UP_TO`] instructions), kept for the next one.
     ///
     /// A context holds only scratch memory once cleared (the function being built,
     /// its CFG and dominator tree, the register allocator's working set), and
@@ -218,16 +219,11 @@ pub(crate) fn compile(p: &Program, tier: Tier) -> Result<(JITModule, KernelFn), 
     // The context's own signature is the module's default calling convention again.
     module.clear_context(&mut ctx);
     let result = compile_in(module, &mut ctx, p, tier);
-    // The scratch memory of a very large law's compile is not kept for the life of
-    // the thread (the largest shipped law has about 1 600 instructions).
-    if p.insts.len() <= KEEP_CONTEXT_AT_MOST {
+    if p.insts.len() <= crate::KEEP_SCRATCH_UP_TO {
         CONTEXT.with(|c| *c.borrow_mut() = Some(ctx));
     }
     result
 }
-
-/// The largest program (in IR instructions) whose compile's context is kept.
-const KEEP_CONTEXT_AT_MOST: usize = 16_384;
 
 /// [`compile`] with a cleared context, which it leaves cleared.
 fn compile_in(

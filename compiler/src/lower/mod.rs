@@ -63,9 +63,7 @@ pub fn lower_with_conditionals(
     l.body(&law.body);
     let conditionals = std::mem::take(&mut l.conditionals);
     let (program, too_large, mut cse) = l.finish();
-    // A table grown by a law near MAX_EXPANSION is dropped rather than kept for the
-    // life of the thread.
-    if cse.capacity() <= RECYCLE_AT_MOST {
+    if program.insts.len() <= crate::KEEP_SCRATCH_UP_TO {
         cse.clear();
         RECYCLED_CSE.with(|t| *t.borrow_mut() = Some(cse));
     }
@@ -75,12 +73,9 @@ pub fn lower_with_conditionals(
     }
 }
 
-/// The largest hash-consing table (in entries it has room for) kept for the next
-/// lowering; the largest shipped law fills about 1 600.
-const RECYCLE_AT_MOST: usize = 16_384;
-
 thread_local! {
-    /// The hash-consing table of this thread's last lowering, emptied, for the next.
+    /// The hash-consing table of this thread's last lowering (of a program of up to
+    /// [`crate::KEEP_SCRATCH_UP_TO`] instructions), emptied, for the next.
     /// It grows to a few thousand entries for the large laws, and growing it from
     /// empty (nine rehashes for hybrid) was a seventh of the lowering's time.
     static RECYCLED_CSE: std::cell::RefCell<Option<crate::passes::cse::Table>> =

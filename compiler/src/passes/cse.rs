@@ -80,11 +80,6 @@ impl Table {
         }
     }
 
-    /// How many instructions the table holds room for.
-    pub fn capacity(&self) -> usize {
-        self.seen.capacity()
-    }
-
     /// Forgets every instruction, keeping the memory for the next program.
     pub fn clear(&mut self) {
         self.seen.clear();
